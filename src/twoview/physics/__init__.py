@@ -1,0 +1,1 @@
+"""Physics: each formula once, as plain functions.  Both engines take their numbers from here."""

@@ -1,0 +1,29 @@
+"""Harmonic springs, phi(r) = (k/2) (r - r0)^2.
+
+LAMMPS's ``bond_style harmonic`` writes E = K (r - r0)^2, so its coefficient is
+K = k/2 (:func:`lammps_bond_coeff`).  The force is written in LAMMPS's own
+operation order (``fbond = -2 K (r - r0) / r``) so that both engines round the
+same way.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def harmonic_bond_energy(r, k: float, r0: float):
+    """Energy of springs of length ``r`` (array), stiffness ``k``, rest length ``r0``."""
+    dr = np.asarray(r, float) - r0
+    return 0.5 * k * dr * dr
+
+
+def harmonic_bond_fscalar(r, k: float, r0: float):
+    """``F/r`` for springs of length ``r``: the force on i from j is ``fscalar * (x_i - x_j)``."""
+    r = np.asarray(r, float)
+    rk = lammps_bond_coeff(k) * (r - r0)
+    return np.where(r > 0.0, -2.0 * rk / np.where(r > 0.0, r, 1.0), 0.0)
+
+
+def lammps_bond_coeff(k: float) -> float:
+    """LAMMPS ``bond_coeff`` K for a spring of stiffness k (E = K (r - r0)^2)."""
+    return 0.5 * k

@@ -1,0 +1,211 @@
+"""Load a scene from TOML (built-in name or path), apply ``--set`` and CLI overrides, resolve it.
+
+Scene file layout (see ``inputs/chain.toml``)::
+
+    scene = "chain"            # builder that constructs the particles
+    title = "..."              # free text, one line (checked, see safe_text)
+    [parameters]               # builder parameters, typed by the builder
+    [run]                      # integrator, dt, and time or steps
+    [output]                   # thermo_every, dump_every
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+from ..safe_text import check_name, check_title
+from .model import Outputs, RunControl, Scene
+from .params import Param, parse_assignment, unknown_key
+
+COMMON: dict[str, tuple[str, Param]] = {
+    "title": ("", Param(str, "free-text title (one line)", check=lambda s: _title_error(s))),
+    "integrator": ("run", Param(str, "time integrator", choices=("rk4", "verlet"))),
+    "dt": ("run", Param(float, "timestep", gt=0)),
+    "time": ("run", Param(float, "duration (steps = round(time/dt))", gt=0)),
+    "steps": ("run", Param(int, "number of steps", ge=1)),
+    "thermo_every": ("output", Param(int, "thermo.csv row every N steps", ge=1)),
+    "dump_every": ("output", Param(int, "traj.dump frame every N steps", ge=1)),
+}
+SECTIONS = {"": {"scene", "name", "title"}, "run": {"integrator", "dt", "time", "steps"},
+            "output": {"thermo_every", "dump_every"}}
+MAX_STEPS = 100_000_000
+
+
+def _title_error(s: str) -> str | None:
+    try:
+        check_title(s)
+    except InputError as err:
+        return str(err).removeprefix("title ")
+    return None
+
+
+def inputs_dir() -> Path:
+    """The folder of built-in scene files (``inputs/`` at the project root)."""
+    here = Path(__file__).resolve()
+    for cand in (here.parents[3] / "inputs", here.parents[1] / "_inputs"):
+        if cand.is_dir():
+            return cand
+    raise InputError("the built-in scene folder inputs/ was not found; install twoview from its source tree (pip install -e .)")
+
+
+def builtin_scenes() -> dict[str, Path]:
+    return {p.stem: p for p in sorted(inputs_dir().glob("*.toml"))}
+
+
+def _read_toml(spec: str) -> tuple[str, dict, Path]:
+    path = Path(spec)
+    if spec.endswith(".toml") or path.is_file():
+        if not path.is_file():
+            raise InputError(f"scene file {spec!r} does not exist")
+        default_name = path.stem
+    else:
+        scenes = builtin_scenes()
+        if spec not in scenes:
+            raise InputError(f"unknown scene {spec!r}; built-in scenes: {', '.join(scenes)} "
+                             "(or give a path to a .toml scene file)")
+        path, default_name = scenes[spec], spec
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise InputError(f"scene file {str(path)!r} is not valid TOML: {err}") from None
+    return default_name, data, path
+
+
+def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any] | None = None) -> Scene:
+    """Resolve a scene.
+
+    ``spec``: built-in scene name or path to a TOML file.  ``sets``: ``key=value``
+    strings (``--set``); keys are parameter names or common keys, optionally
+    qualified (``parameters.n``, ``run.dt``).  ``overrides``: already-typed
+    values from CLI flags (``dt``, ``time``, ``steps``, ``integrator``,
+    ``thermo_every``, ``dump_every``); None entries are ignored.
+    """
+    from ..scenes import get_builder
+
+    default_name, data, path = _read_toml(spec)
+    where = f"scene file {path.name}"
+    builder_name = data.get("scene")
+    if not isinstance(builder_name, str):
+        raise InputError(f"{where} must name its builder: scene = \"chain\" (for example)")
+    builder = get_builder(builder_name)
+    params_decl: dict[str, Param] = builder.PARAMETERS
+
+    # Check the file's own layout.
+    for key in data:
+        if key in ("parameters", "run", "output"):
+            if not isinstance(data[key], dict):
+                raise InputError(f"{where}: [{key}] must be a table")
+            accepted = list(params_decl) if key == "parameters" else list(SECTIONS[key])
+            for sub in data[key]:
+                if sub not in accepted:
+                    raise unknown_key(sub, accepted, f"[{key}] in {where}")
+        elif key not in SECTIONS[""]:
+            raise unknown_key(key, list(SECTIONS[""]) + ["parameters", "run", "output"], where)
+
+    name = check_name(data.get("name", default_name), "name")
+    values: dict[str, Any] = {}
+    values["title"] = data.get("title", name)
+    for sec in ("run", "output"):
+        values.update(data.get(sec, {}))
+    pvalues: dict[str, Any] = dict(data.get("parameters", {}))
+    missing = [k for k in params_decl if k not in pvalues]
+    if missing:
+        raise InputError(f"{where} lacks parameters: {', '.join(missing)}")
+
+    # Apply --set, then typed CLI overrides.
+    for text in sets:
+        key, raw = parse_assignment(text)
+        sec, _, short = key.rpartition(".")
+        if short in params_decl and sec in ("", "parameters") and short not in COMMON:
+            pvalues[short] = raw
+        elif short in COMMON and sec in ("", COMMON[short][0]):
+            _set_common(values, short, raw)
+        else:
+            raise unknown_key(key, list(params_decl) + list(COMMON), f"scene {name}")
+    for key, val in (overrides or {}).items():
+        if val is not None:
+            _set_common(values, key, val)
+
+    typed = {k: COMMON[k][1].coerce(k, v) for k, v in values.items()}
+    params = {k: params_decl[k].coerce(k, pvalues[k]) for k in params_decl}
+    for need in ("integrator", "dt"):
+        if need not in typed:
+            raise InputError(f"{where} must set {need} in [run]")
+    if "steps" in typed:
+        steps = typed["steps"]
+    elif "time" in typed:
+        steps = round(typed["time"] / typed["dt"])
+        if steps < 1:
+            raise InputError(f"time = {typed['time']:g} is shorter than one step of dt = {typed['dt']:g}")
+    else:
+        raise InputError(f"{where} must set time or steps in [run]")
+    if steps > MAX_STEPS or not math.isfinite(steps * typed["dt"]):
+        raise InputError(f"steps = {steps} is more than the accepted {MAX_STEPS}")
+
+    built = builder.build(params)
+    return Scene(
+        name=name,
+        title=typed["title"],
+        builder=builder_name,
+        dimension=built["box"].dimension,
+        box=built["box"],
+        particles=built["particles"],
+        run=RunControl(typed["integrator"], typed["dt"], int(steps)),
+        outputs=Outputs(typed.get("thermo_every", 1), typed.get("dump_every", 10)),
+        parameters=params,
+        interactions=tuple(built.get("interactions", ())),
+        fields=tuple(built.get("fields", ())),
+        walls=tuple(built.get("walls", ())),
+    )
+
+
+def _set_common(values: dict, key: str, val: Any) -> None:
+    if key not in COMMON:
+        raise unknown_key(key, list(COMMON), "run settings")
+    values[key] = val
+    if key == "time":
+        values.pop("steps", None)
+    elif key == "steps":
+        values.pop("time", None)
+
+
+def _toml_value(v: Any) -> str:
+    import json
+
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(float(v))
+    return json.dumps(str(v), ensure_ascii=False)
+
+
+def scene_to_toml(scene: Scene) -> str:
+    """The fully resolved scene as TOML; loading it again gives the same scene."""
+    lines = [
+        f"# Resolved scene {scene.name}: {scene.particles.n} particles, dimension {scene.dimension}, "
+        f"{scene.run.steps} steps of dt = {scene.run.dt!r} (time {scene.run.time!r})",
+        f"# interactions: {', '.join(scene.kinds()) or 'none'}",
+        f"name = {_toml_value(scene.name)}",
+        f"scene = {_toml_value(scene.builder)}",
+        f"title = {_toml_value(scene.title)}",
+        "",
+        "[parameters]",
+        *(f"{k} = {_toml_value(v)}" for k, v in scene.parameters.items()),
+        "",
+        "[run]",
+        f"integrator = {_toml_value(scene.run.integrator)}",
+        f"dt = {_toml_value(scene.run.dt)}",
+        f"steps = {scene.run.steps}",
+        "",
+        "[output]",
+        f"thermo_every = {scene.outputs.thermo_every}",
+        f"dump_every = {scene.outputs.dump_every}",
+        "",
+    ]
+    return "\n".join(lines)

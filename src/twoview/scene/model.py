@@ -1,0 +1,130 @@
+"""The scene model: plain frozen data that knows nothing of engines.
+
+A scene carries only what it needs.  An engine that meets an interaction,
+field or wall it cannot express refuses the scene by name; it never ignores
+one.  Arrays are float64 and are never modified after construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+def _frozen(a, dtype) -> np.ndarray:
+    arr = np.array(a, dtype=dtype, copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class Box:
+    """Orthogonal box, ``lo``/``hi`` of length ``dimension``; ``periodic`` per axis."""
+
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+    periodic: tuple[bool, ...]
+
+    @property
+    def dimension(self) -> int:
+        return len(self.lo)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return np.asarray(self.hi, float) - np.asarray(self.lo, float)
+
+    def embedded(self) -> tuple[np.ndarray, np.ndarray, tuple[bool, bool, bool]]:
+        """The box in three dimensions, as LAMMPS and the dump format see it.
+
+        Axes the scene does not have get the extent ``[-w/2, w/2]`` (``w`` the
+        largest present length) and are periodic, so that a 1D scene becomes a
+        line in a 2D LAMMPS box and every dump header is the same for both engines.
+        """
+        w = float(np.max(self.lengths))
+        lo = np.full(3, -0.5 * w)
+        hi = np.full(3, 0.5 * w)
+        per = [True, True, True]
+        for k in range(self.dimension):
+            lo[k], hi[k], per[k] = self.lo[k], self.hi[k], self.periodic[k]
+        return lo, hi, (per[0], per[1], per[2])
+
+
+@dataclass(frozen=True)
+class Particles:
+    """``positions`` and ``velocities`` (N, d); ``masses`` (N,); ``types`` (N,) from 1; ``ids`` (N,) from 1."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    masses: np.ndarray
+    types: np.ndarray
+    ids: np.ndarray
+
+    @classmethod
+    def create(cls, positions, velocities, masses, types=None) -> "Particles":
+        x = np.atleast_2d(np.asarray(positions, float))
+        n = x.shape[0]
+        v = np.asarray(velocities, float).reshape(x.shape)
+        m = np.broadcast_to(np.asarray(masses, float), (n,))
+        t = np.ones(n, int) if types is None else np.asarray(types, int).reshape(n)
+        return cls(_frozen(x, float), _frozen(v, float), _frozen(m, float), _frozen(t, int),
+                   _frozen(np.arange(1, n + 1), int))
+
+    @property
+    def n(self) -> int:
+        return self.positions.shape[0]
+
+
+@dataclass(frozen=True)
+class HarmonicBonds:
+    """Springs ``phi = (k/2) (r - r0)^2`` between particle pairs ``pairs`` (M, 2), 0-based indices."""
+
+    k: float
+    r0: float
+    pairs: np.ndarray
+    kind: str = field(default="harmonic_bonds", init=False)
+
+
+@dataclass(frozen=True)
+class RunControl:
+    integrator: str  # "rk4" | "verlet"
+    dt: float
+    steps: int
+
+    @property
+    def time(self) -> float:
+        return self.dt * self.steps
+
+
+@dataclass(frozen=True)
+class Outputs:
+    thermo_every: int = 1
+    dump_every: int = 10
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete, resolved simulation description.
+
+    ``interactions`` holds bonds and pair potentials, ``fields`` external
+    fields (gravity), ``walls`` walls; each is a tuple of frozen objects with a
+    ``kind`` attribute.  ``parameters`` is the resolved parameter table the
+    builder used, kept for the record (summary.json, scene.toml).
+    """
+
+    name: str
+    title: str
+    builder: str
+    dimension: int
+    box: Box
+    particles: Particles
+    run: RunControl
+    outputs: Outputs
+    parameters: dict[str, Any]
+    interactions: tuple = ()
+    fields: tuple = ()
+    walls: tuple = ()
+
+    def kinds(self) -> list[str]:
+        return [o.kind for o in (*self.interactions, *self.fields, *self.walls)]

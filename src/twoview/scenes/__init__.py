@@ -1,0 +1,22 @@
+"""Scene builders: each turns a typed parameter table into particles and interactions.
+
+A builder module provides ``DESCRIPTION``, ``PARAMETERS`` (name -> Param),
+``OBSERVABLES`` (name -> meaning, the names it reports in summary.json),
+``build(params) -> dict`` (box, particles, interactions, fields, walls) and
+``observables(scene, x, v, thermo) -> dict``.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+from ..errors import InputError
+from . import chain
+
+BUILDERS: dict[str, ModuleType] = {"chain": chain}
+
+
+def get_builder(name: str) -> ModuleType:
+    if name not in BUILDERS:
+        raise InputError(f"unknown scene builder {name!r}; accepted: {', '.join(BUILDERS)}")
+    return BUILDERS[name]

@@ -1,0 +1,1 @@
+"""The in-house NumPy reference engine: force functions built from a scene, and steppers."""

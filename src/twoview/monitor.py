@@ -1,0 +1,66 @@
+"""Progress display and the stability watch shared by both engines."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+# A run is declared unstable when |E - E0| exceeds this fraction of the energy scale.
+ENERGY_JUMP_BOUND = 1.0
+
+
+class Progress:
+    """One status line on stderr: ``label  step 500/10240 (5%)  1.2 s``.
+
+    On a terminal it redraws in place; otherwise it prints a line every 10%.
+    """
+
+    def __init__(self, label: str, total: int, enabled: bool = True, stream=None):
+        self.label, self.total, self.enabled = label, max(int(total), 1), enabled
+        self.stream = stream or sys.stderr
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.t0 = time.perf_counter()
+        self.last_print = -1.0
+        self.last_decile = -1
+
+    def update(self, step: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter() - self.t0
+        frac = min(step / self.total, 1.0)
+        text = f"{self.label}  step {step}/{self.total} ({100 * frac:3.0f}%)  {now:.1f} s"
+        if self.tty:
+            if now - self.last_print >= 0.2 or step >= self.total:
+                self.stream.write("\r" + text)
+                self.stream.flush()
+                self.last_print = now
+        else:
+            decile = int(10 * frac)
+            if decile > self.last_decile:
+                self.stream.write(text + "\n")
+                self.stream.flush()
+                self.last_decile = decile
+
+    def done(self) -> None:
+        if self.enabled and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def energy_scale(e0: float, ke0: float, pe0: float) -> float:
+    """The scale energy jumps are measured against: max(|E0|, |K0| + |Phi0|), or 1 if all vanish."""
+    s = max(abs(e0), abs(ke0) + abs(pe0))
+    return s if s > 0 else 1.0
+
+
+def check_energy(step: int, etotal: float, e0: float, scale: float, dt: float) -> str | None:
+    """Return a message if the energy is non-finite or has jumped beyond the bound, else None."""
+    if not math.isfinite(etotal):
+        return (f"the total energy became non-finite at step {step}: the integration is unstable; "
+                f"try a smaller dt (now {dt:g})")
+    jump = abs(etotal - e0) / scale
+    if jump > ENERGY_JUMP_BOUND:
+        return (f"the total energy changed by {jump:.3g} of its scale by step {step} (bound {ENERGY_JUMP_BOUND:g}): "
+                f"the integration is unstable; try a smaller dt (now {dt:g})")
+    return None

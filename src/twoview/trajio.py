@@ -1,0 +1,122 @@
+"""Trajectories in LAMMPS ``dump custom`` text format, ``id type x y z vx vy vz``.
+
+Both engines write this format with full double precision (``%.17g``, as
+LAMMPS writes it under ``dump_modify format float %.17g``) and frames sorted
+by id.  Two readers:
+
+* :func:`iter_frames` - a float64 streaming text reader, one frame in memory at
+  a time; used wherever precision matters (comparisons).
+* :func:`open_universe` - MDAnalysis (``format="LAMMPSDUMP"``) for analysis.
+  MDAnalysis returns float32 positions (error ~4e-6 at |x| ~ 64) shifted so
+  the box starts at 0; extra columns stay float64.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Iterator
+
+import numpy as np
+
+from .errors import ReadError
+
+COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz")
+
+
+@dataclass
+class Frame:
+    """One snapshot: ``step``; ``lo``/``hi`` (3,); ``ids``, ``types`` (N,); ``columns`` name -> (N,) float64, sorted by id."""
+
+    step: int
+    periodic: tuple
+    lo: np.ndarray
+    hi: np.ndarray
+    ids: np.ndarray
+    types: np.ndarray
+    columns: dict
+
+    @property
+    def x(self) -> np.ndarray:
+        return np.stack([self.columns["x"], self.columns["y"], self.columns["z"]], axis=1)
+
+    @property
+    def v(self) -> np.ndarray:
+        return np.stack([self.columns["vx"], self.columns["vy"], self.columns["vz"]], axis=1)
+
+
+def _pad3(a: np.ndarray) -> np.ndarray:
+    a = np.asarray(a, float)
+    if a.ndim == 1:
+        a = a[:, None]
+    return np.hstack([a, np.zeros((a.shape[0], 3 - a.shape[1]))]) if a.shape[1] < 3 else a
+
+
+def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v) -> None:
+    """Append one frame.  ``x`` and ``v`` are (N, d) with d <= 3 (missing axes written as 0)."""
+    flags = " ".join("pp" if p else "ff" for p in periodic)
+    x3, v3 = _pad3(x), _pad3(v)
+    head = [f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{len(ids)}\nITEM: BOX BOUNDS {flags}\n"]
+    head += [f"{float(lo[k]):.16e} {float(hi[k]):.16e}\n" for k in range(3)]
+    head.append("ITEM: ATOMS " + " ".join(COLUMNS) + "\n")
+    fh.write("".join(head))
+    rows = np.column_stack([x3, v3])
+    fmt = "%d %d " + " ".join(["%.17g"] * 6)
+    body = "\n".join(fmt % (int(i), int(t), *r) for i, t, r in zip(ids, types, rows.tolist()))
+    fh.write(body + "\n")
+
+
+def iter_frames(path: str | Path) -> Iterator[Frame]:
+    """Stream frames of a dump file in float64, sorted by id (memory: one frame)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ReadError(f"trajectory {str(path)!r} does not exist")
+    with path.open() as fh:
+        while True:
+            line = fh.readline()
+            if not line:
+                return
+            if not line.startswith("ITEM: TIMESTEP"):
+                raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {line.strip()[:40]!r}")
+            try:
+                step = int(fh.readline())
+                fh.readline()
+                n = int(fh.readline())
+                flags = fh.readline().split()[3:6]
+                bounds = np.array([[float(t) for t in fh.readline().split()[:2]] for _ in range(3)])
+                names = fh.readline().split()[2:]
+                data = np.loadtxt(fh, max_rows=n, ndmin=2) if n else np.zeros((0, len(names)))
+            except (ValueError, IndexError) as err:
+                raise ReadError(f"{path}: malformed frame ({err})") from None
+            if data.shape != (n, len(names)) or "id" not in names:
+                raise ReadError(f"{path}: frame at step {step} is truncated or lacks an id column")
+            order = np.argsort(data[:, names.index("id")], kind="stable")
+            data = data[order]
+            cols = {nm: data[:, k] for k, nm in enumerate(names)}
+            periodic = tuple(f == "pp" for f in flags) if len(flags) == 3 else (False, False, False)
+            yield Frame(step, periodic, bounds[:, 0], bounds[:, 1], cols.pop("id").astype(np.int64),
+                        cols.pop("type", np.ones(n)).astype(np.int64), cols)
+
+
+def last_frame(path: str | Path) -> Frame:
+    frame = None
+    for frame in iter_frames(path):
+        pass
+    if frame is None:
+        raise ReadError(f"trajectory {str(path)!r} holds no frame")
+    return frame
+
+
+def open_universe(path: str | Path, dt: float, additional_columns=None):
+    """An MDAnalysis Universe over the dump (positions float32, shifted to a box starting at 0)."""
+    import warnings
+
+    import MDAnalysis as mda
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        kw = {"additional_columns": list(additional_columns)} if additional_columns else {}
+        try:
+            return mda.Universe(str(path), format="LAMMPSDUMP", dt=dt, **kw)
+        except Exception as err:  # MDAnalysis raises several kinds
+            raise ReadError(f"MDAnalysis could not read {str(path)!r}: {err}") from None

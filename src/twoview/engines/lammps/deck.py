@@ -1,0 +1,195 @@
+"""Write a LAMMPS run directory for a scene: ``in.lmp`` and ``data.lmp``.  Pure text, no LAMMPS needed.
+
+The deck is self-contained: ``lmp -in in.lmp`` (or ``mpiexec -np N lmp -in
+in.lmp``) in the run directory writes ``thermo.csv`` and ``traj.dump`` in the
+common run-directory format.  Only what the scene contains is emitted.  Every
+number is written with ``repr`` (full precision); the only user text, the
+title, is re-checked here and written into a comment line.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ... import __version__
+from ...errors import EngineUnavailable
+from ...physics.bonds import lammps_bond_coeff
+from ...safe_text import check_title
+
+SUPPORTED = {"harmonic_bonds"}
+DUMP_COLUMNS = "id type x y z vx vy vz"
+
+
+def num(x) -> str:
+    """A float as LAMMPS should read it: full precision, never ``np.float64(...)``."""
+    return repr(float(x))
+
+
+@dataclass
+class Deck:
+    """``setup`` commands, then ``run steps``, then ``after`` commands; ``data`` is data.lmp."""
+
+    setup: list[str]
+    steps: int
+    data: str
+    dt: float
+    thermo_every: int
+    dump_every: int
+    files: dict = field(default_factory=dict)
+
+    def final_output(self, step: int) -> list[str]:
+        """Commands that add the row and frame of ``step`` when the regular output skipped it."""
+        out = []
+        if step % self.thermo_every:
+            out.append(f"print {thermo_print_text()} append thermo.csv screen no")
+        if step % self.dump_every:
+            out.append(f"write_dump all custom traj.dump {DUMP_COLUMNS} modify sort id format float %.17g append yes")
+        return out
+
+    @property
+    def after(self) -> list[str]:
+        return self.final_output(self.steps)
+
+    @property
+    def text(self) -> str:
+        return "\n".join([*self.setup, f"run {self.steps}", *self.after]) + "\n"
+
+    def write(self, folder) -> None:
+        (folder / "in.lmp").write_text(self.text)
+        (folder / "data.lmp").write_text(self.data)
+        for name, body in self.files.items():
+            (folder / name).write_text(body)
+
+
+def check_supported(scene) -> None:
+    missing = [k for k in scene.kinds() if k not in SUPPORTED]
+    if missing:
+        raise EngineUnavailable(f"the LAMMPS engine cannot express: {', '.join(missing)}")
+    if scene.run.integrator != "verlet":
+        raise EngineUnavailable(
+            f"the LAMMPS engine integrates with velocity Verlet (fix nve) only, not {scene.run.integrator}; "
+            "use --integrator verlet, or --engine reference for rk4")
+    for t in np.unique(scene.particles.types):
+        if np.ptp(scene.particles.masses[scene.particles.types == t]) != 0:
+            raise EngineUnavailable(f"particles of type {t} have different masses; LAMMPS masses are per type")
+
+
+def _wrap(x: np.ndarray, lo, hi, periodic):
+    """Fold positions into the box on periodic axes; return positions and image flags."""
+    x = x.copy()
+    img = np.zeros(x.shape, dtype=np.int64)
+    for k in range(3):
+        if periodic[k]:
+            length = hi[k] - lo[k]
+            img[:, k] = np.floor((x[:, k] - lo[k]) / length).astype(np.int64)
+            x[:, k] -= img[:, k] * length
+    return x, img
+
+
+def data_file(scene) -> str:
+    p = scene.particles
+    lo, hi, per = scene.box.embedded()
+    x3 = np.zeros((p.n, 3))
+    v3 = np.zeros((p.n, 3))
+    x3[:, : scene.dimension] = p.positions
+    v3[:, : scene.dimension] = p.velocities
+    x3, img = _wrap(x3, lo, hi, per)
+    bonds = [o for o in scene.interactions if o.kind == "harmonic_bonds"]
+    types = np.unique(p.types)
+    out = [f"LAMMPS data file for twoview scene {scene.name}", "",
+           f"{p.n} atoms", f"{int(types.max())} atom types"]
+    if bonds:
+        out += [f"{sum(len(b.pairs) for b in bonds)} bonds", f"{len(bonds)} bond types"]
+    out.append("")
+    out += [f"{num(lo[k])} {num(hi[k])} {a}lo {a}hi" for k, a in enumerate("xyz")]
+    out += ["", "Masses", ""]
+    out += [f"{int(t)} {num(p.masses[p.types == t][0])}" for t in types]
+    style = "bond" if bonds else "atomic"
+    out += ["", f"Atoms # {style}", ""]
+    for n in range(p.n):
+        mol = "1 " if bonds else ""
+        out.append(f"{p.ids[n]} {mol}{p.types[n]} {num(x3[n, 0])} {num(x3[n, 1])} {num(x3[n, 2])} "
+                   f"{img[n, 0]} {img[n, 1]} {img[n, 2]}")
+    out += ["", "Velocities", ""]
+    out += [f"{p.ids[n]} {num(v3[n, 0])} {num(v3[n, 1])} {num(v3[n, 2])}" for n in range(p.n)]
+    if bonds:
+        out += ["", "Bonds", ""]
+        nb = 0
+        for bt, b in enumerate(bonds, start=1):
+            for i, j in b.pairs:
+                nb += 1
+                out.append(f"{nb} {bt} {p.ids[i]} {p.ids[j]}")
+    return "\n".join(out) + "\n"
+
+
+def _max_bond_length(scene) -> float:
+    lengths = scene.box.lengths
+    best = 0.0
+    for b in scene.interactions:
+        if b.kind == "harmonic_bonds":
+            d = scene.particles.positions[b.pairs[:, 0]] - scene.particles.positions[b.pairs[:, 1]]
+            for k, per in enumerate(scene.box.periodic):
+                if per:
+                    d[:, k] -= lengths[k] * np.round(d[:, k] / lengths[k])
+            best = max(best, float(np.max(np.linalg.norm(d, axis=1))), b.r0)
+    return best
+
+
+def thermo_print_text() -> str:
+    # etotal is summed inside $(): a v_ variable would pass through a 15-digit string.
+    return '"$(step),$(time:%.17g),$(c_twv_ke:%.17g),$(c_twv_pe:%.17g),$(c_twv_ke+c_twv_pe:%.17g)"'
+
+
+def write_deck(scene) -> Deck:
+    """Build the deck for ``scene``, or raise EngineUnavailable naming what LAMMPS cannot do."""
+    check_supported(scene)
+    title = check_title(scene.title)
+    lo, hi, per = scene.box.embedded()
+    dim = max(2, scene.dimension)
+    steps, t_every, d_every = scene.run.steps, scene.outputs.thermo_every, scene.outputs.dump_every
+    bonds = [o for o in scene.interactions if o.kind == "harmonic_bonds"]
+    setup = [
+        f"# twoview {__version__}: scene {scene.name}",
+        f"# Title: {title}",
+        "# Run in this folder with:  lmp -in in.lmp   or   mpiexec -np 2 lmp -in in.lmp",
+        "# Writes thermo.csv (step,time,ke,pe,etotal as totals) and traj.dump (id type x y z vx vy vz).",
+        "units lj",
+        f"dimension {dim}",
+        "boundary " + " ".join("p" if p else "f" for p in per),
+        f"atom_style {'bond' if bonds else 'atomic'}",
+        "atom_modify map array sort 0 0.0",
+        "read_data data.lmp",
+    ]
+    if scene.dimension == 1:
+        setup.append("# One-dimensional scene on the x axis of a 2D box: all y = 0, and bond forces act along x only.")
+    for bt, b in enumerate(bonds, start=1):
+        if bt == 1:
+            setup.append("bond_style harmonic")
+        setup.append(f"bond_coeff {bt} {num(lammps_bond_coeff(b.k))} {num(b.r0)}"
+                     f"   # phi = (k/2)(r - r0)^2 with k = {num(b.k)}; LAMMPS's K = k/2")
+    if bonds:
+        # No pair style: ghost atoms must still reach every bond partner.
+        setup.append(f"comm_modify cutoff {num(2.0 * _max_bond_length(scene) + 0.3)}")
+    setup += [
+        "neighbor 0.3 bin",
+        "neigh_modify every 1 delay 0 check yes",
+        f"timestep {num(scene.run.dt)}",
+        "fix twv_nve all nve",
+    ]
+    if dim == 2:
+        setup.append("fix twv_2d all enforce2d")
+    setup += [
+        "compute twv_ke all ke",
+        "compute twv_pe all pe",
+        f"fix twv_thermo all print {t_every} {thermo_print_text()} file thermo.csv screen no "
+        '"title" "step,time,ke,pe,etotal"',
+        f"dump twv_traj all custom {d_every} traj.dump {DUMP_COLUMNS}",
+        "dump_modify twv_traj sort id format float %.17g",
+        "thermo_style custom step time ke pe etotal",
+        "thermo_modify norm no",
+        f"thermo {max(1, steps // 10)}",
+    ]
+    return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
+                thermo_every=t_every, dump_every=d_every)

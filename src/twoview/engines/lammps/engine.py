@@ -1,0 +1,47 @@
+"""Run a scene on LAMMPS: write the deck, execute it, and finish the run directory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import EngineError
+from ...monitor import check_energy, energy_scale
+from ...rundir import read_thermo, staged
+from ..common import finish_run
+from .deck import write_deck
+from .execute import run_inprocess, run_mpiexec
+from .loader import lammps_version
+
+
+def scan_thermo(folder, dt: float) -> tuple[str, str]:
+    """Status from thermo.csv after a run that could not be watched (mpiexec)."""
+    th = read_thermo(folder)
+    e0, scale = th["etotal"][0], energy_scale(th["etotal"][0], th["ke"][0], th["pe"][0])
+    for step, e in zip(th["step"], th["etotal"]):
+        bad = check_energy(int(step), float(e), e0, scale, dt)
+        if bad:
+            return "unstable", bad
+    return "ok", ""
+
+
+def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
+    deck = write_deck(scene)
+    version = lammps_version()
+    label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {np_ranks})" if np_ranks > 1 else "")
+    with staged(out_dir) as stage:
+        deck.write(stage)
+        try:
+            if np_ranks > 1:
+                ex = run_mpiexec(deck, stage, np_ranks, label, progress)
+                ex.status, ex.message = scan_thermo(stage, scene.run.dt)
+            else:
+                ex = run_inprocess(deck, stage, label, progress)
+        except EngineError as err:
+            finish_run(scene, stage, engine="lammps", wall_seconds=float("nan"), force_evaluations=0,
+                       status="error", message=str(err), lammps_version=version,
+                       extra={"ranks": np_ranks}) if (stage / "thermo.csv").exists() else None
+            raise
+        summary = finish_run(scene, stage, engine="lammps", wall_seconds=ex.wall_seconds,
+                             force_evaluations=ex.force_evaluations, status=ex.status, message=ex.message,
+                             lammps_version=version, extra={"ranks": np_ranks})
+    return summary

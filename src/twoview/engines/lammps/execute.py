@@ -1,0 +1,123 @@
+"""Execute a written deck: in-process through the LAMMPS Python API, or as ``mpiexec -np N lmp``.
+
+In-process, the ``run`` is split into chunks (``run M pre no post no`` after
+the first) so that progress is shown and the energy is watched between
+chunks; the commands and outputs are the same as those of the single
+``run N`` in ``in.lmp``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...errors import EngineError
+from ...monitor import Progress, check_energy, energy_scale
+from .loader import executable, lammps_class
+
+
+# LAMMPS errors that mean the particles flew apart, not that the deck is wrong.
+BLOW_UP_SIGNS = ("Bond atoms", "Lost atoms", "Out of range atoms", "Non-numeric atom coords", "Too many neighbor")
+
+
+@dataclass
+class Execution:
+    status: str
+    message: str
+    force_evaluations: int
+    wall_seconds: float
+
+
+def _lammps_message(err: Exception) -> str:
+    text = " ".join(str(err).split())
+    return text or type(err).__name__
+
+
+def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20) -> Execution:
+    lmp_cls = lammps_class()
+    old = os.getcwd()
+    os.chdir(folder)
+    t0 = time.perf_counter()
+    lmp = None
+    done, runs, m, status, message = 0, 0, 0, "ok", ""
+    try:
+        lmp = lmp_cls(cmdargs=["-log", "log.lammps", "-screen", "none", "-nocite"])
+        lmp.commands_list(deck.setup)
+        chunk = max(1, math.ceil(deck.steps / chunks))
+        bar = Progress(label, deck.steps, progress)
+        e0 = scale = None
+        while done < deck.steps:
+            m = min(chunk, deck.steps - done)
+            lmp.command(f"run {m}" if runs == 0 else f"run {m} pre no post no")
+            runs += 1
+            done += m
+            ke = lmp.extract_compute("twv_ke", 0, 0)
+            pe = lmp.extract_compute("twv_pe", 0, 0)
+            if e0 is None:
+                e0 = _first_energy(folder)
+                scale = energy_scale(*e0)
+            bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
+            if bad:
+                status, message = "unstable", bad
+                break
+            bar.update(done)
+        bar.done()
+        lmp.commands_list(deck.final_output(done))
+    except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
+        msg = _lammps_message(err)
+        if not any(sign in msg for sign in BLOW_UP_SIGNS):
+            raise EngineError(f"LAMMPS: {msg}") from None
+        status = "unstable"
+        message = (f"LAMMPS stopped during steps {done + 1}-{done + m}: {msg}; the integration is unstable, "
+                   f"try a smaller dt (now {float(deck.dt):g})")
+    finally:
+        if lmp is not None:
+            lmp.close()
+        os.chdir(old)
+    # Verlet: one force evaluation per step plus one in the setup of each run command.
+    return Execution(status, message, done + runs, time.perf_counter() - t0)
+
+
+def _first_energy(folder: Path) -> tuple[float, float, float]:
+    """(E0, K0, Phi0) from the first row of thermo.csv."""
+    with open(folder / "thermo.csv") as fh:
+        fh.readline()
+        _, _, ke, pe, et = (float(t) for t in fh.readline().split(","))
+    return et, ke, pe
+
+
+def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = True) -> Execution:
+    """``mpiexec -np ranks lmp -in in.lmp`` in ``folder``; progress from the rows of thermo.csv."""
+    cmd = [executable("mpiexec"), "-np", str(ranks), executable("lmp"), "-in", "in.lmp",
+           "-log", "log.lammps", "-nocite"]
+    t0 = time.perf_counter()
+    bar = Progress(label, deck.steps, progress)
+    with open(folder / "lammps.out", "w") as out:
+        proc = subprocess.Popen(cmd, cwd=folder, stdout=out, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL)
+        while proc.poll() is None:
+            time.sleep(0.2)
+            bar.update(_last_step(folder / "thermo.csv"))
+    bar.done()
+    if proc.returncode != 0:
+        text = (folder / "lammps.out").read_text(errors="replace")
+        errors = [ln.strip() for ln in text.splitlines() if "ERROR" in ln]
+        raise EngineError(f"LAMMPS under mpiexec -np {ranks} failed (exit {proc.returncode}): "
+                          + (errors[0] if errors else text.strip().splitlines()[-1] if text.strip() else "no output"))
+    return Execution("ok", "", deck.steps + 1, time.perf_counter() - t0)
+
+
+def _last_step(path: Path) -> int:
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(0, 2)
+            size = fh.tell()
+            fh.seek(max(0, size - 400))
+            lines = fh.read().decode(errors="replace").strip().splitlines()
+        return int(lines[-1].split(",")[0]) if len(lines) > 1 else 0
+    except (OSError, ValueError, IndexError):
+        return 0

@@ -1,0 +1,116 @@
+"""Both engines end to end on the chain: outputs, agreement, MPI, the bare lmp executable."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from twoview.compare import compare_runs
+from twoview.engines import run_scene
+from twoview.engines.common import frame_steps
+from twoview.engines.lammps.loader import executable
+from twoview.rundir import RUN_FILES, read_summary, read_thermo
+from twoview.scene.loader import load_scene
+from twoview.scenes import chain
+from twoview.trajio import iter_frames
+
+SUMMARY_KEYS = {"scene", "engine", "integrator", "dt", "steps", "n_particles", "parameters", "energy",
+                "wall_seconds", "force_evaluations", "status", "message", "versions", "observables"}
+
+
+@pytest.fixture(scope="module")
+def verlet_pair(tmp_path_factory):
+    base = tmp_path_factory.mktemp("pair")
+    scene = load_scene("chain", ["integrator=verlet", "dt=0.04", "time=40.96"])
+    ref = run_scene(scene, base / "ref", "reference", progress=False)
+    lmp = run_scene(scene, base / "lmp", "lammps", progress=False)
+    return base, scene, ref, lmp
+
+
+def test_run_directory_format(verlet_pair):
+    base, scene, ref, lmp = verlet_pair
+    for d, s in ((base / "ref", ref), (base / "lmp", lmp)):
+        assert all((d / f).is_file() for f in RUN_FILES)
+        assert SUMMARY_KEYS <= set(s) and s["status"] == "ok"
+        assert set(s["energy"]) >= {"initial", "final", "final_rel_error", "max_abs_rel_error"}
+        th = read_thermo(d)
+        assert list(th["step"]) == list(range(scene.run.steps + 1))  # every step by default
+        assert np.allclose(th["etotal"], th["ke"] + th["pe"], rtol=1e-15, atol=0)
+        # Totals, not per particle: E0 = sum (k/2)(u_{i+1}-u_i)^2 = 8 * (1/2) * (2A sin(pi/8))^2 ... /2 for the cosine.
+        u = chain.displacements(scene.parameters)
+        assert th["etotal"][0] == pytest.approx(0.5 * np.sum((np.roll(u, -1) - u) ** 2), rel=1e-14)
+    assert ref["force_evaluations"] == scene.run.steps + 1
+    assert lmp["versions"]["lammps"].startswith("2025")
+
+
+def test_reference_and_lammps_verlet_agree_step_for_step(verlet_pair):
+    base, scene, ref, lmp = verlet_pair
+    rec, _ = compare_runs(base / "ref", base / "lmp")
+    # Same algorithm and operation order: differences are rounding only (unit roundoff 1.1e-16, |x| <= 8).
+    assert rec["max_position_difference"] < 1e-12
+    assert rec["max_velocity_difference"] < 1e-12
+    assert rec["max_energy_difference"] < 1e-12
+    assert rec["n_frames_compared"] == len(frame_steps(scene.run.steps, scene.outputs.dump_every))
+
+
+def test_verlet_energy_matches_shadow_prediction(verlet_pair):
+    # observables.predicted_final_rel_error comes from the exact shadow energy (derivation in linear_theory).
+    for s in verlet_pair[2:]:
+        assert abs(s["observables"]["final_rel_error_minus_predicted"]) < 1e-12
+
+
+def test_rk4_reference_matches_amplification_factor(tmp_path):
+    s = run_scene(load_scene("chain", ["dt=0.16", "time=102.4"]), tmp_path / "rk4", "reference", progress=False)
+    assert s["force_evaluations"] == 4 * 640 + 1
+    pred = s["observables"]["predicted_final_rel_error"]
+    assert pred == pytest.approx(-2.992016413772003e-05, rel=1e-9)  # |R(0.765 i * 0.16)|^1280 - 1
+    assert s["energy"]["final_rel_error"] == pytest.approx(pred, rel=1e-6)
+
+
+def test_two_mpi_ranks_match_one(tmp_path, verlet_pair):
+    base, scene, _, _ = verlet_pair
+    s = run_scene(scene, tmp_path / "np2", "lammps", np_ranks=2, progress=False)
+    assert s["status"] == "ok" and s["ranks"] == 2
+    rec, _ = compare_runs(base / "lmp", tmp_path / "np2")
+    assert rec["max_position_difference"] < 1e-12
+
+
+def test_deck_runs_under_bare_lmp(tmp_path, verlet_pair):
+    base, scene, _, _ = verlet_pair
+    out = tmp_path / "deck"
+    cli = [sys.executable, "-m", "twoview"]
+    subprocess.run(cli + ["deck", "chain", "--integrator", "verlet", "--dt", "0.04", "--time", "40.96",
+                          "-o", str(out)], check=True, capture_output=True)
+    subprocess.run([executable("lmp"), "-in", "in.lmp"], cwd=out, check=True, capture_output=True)
+    # The bare run writes the same thermo.csv and traj.dump as the in-process run.
+    a, b = read_thermo(out), read_thermo(base / "lmp")
+    assert np.array_equal(a["step"], b["step"]) and np.array_equal(a["etotal"], b["etotal"])
+    fa = list(iter_frames(out / "traj.dump"))
+    fb = list(iter_frames(base / "lmp" / "traj.dump"))
+    assert len(fa) == len(fb) and np.array_equal(fa[-1].x, fb[-1].x)
+    r = subprocess.run(cli + ["collect", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert read_summary(out)["energy"]["final_rel_error"] == pytest.approx(
+        read_summary(base / "lmp")["energy"]["final_rel_error"], rel=1e-12)
+
+
+@pytest.mark.parametrize("engine,integrator,dt", [("reference", "rk4", 1.5), ("reference", "verlet", 1.05),
+                                                  ("lammps", "verlet", 1.05)])
+def test_beyond_the_stability_limit_the_run_says_unstable(tmp_path, engine, integrator, dt):
+    # mode=all excites w = 2: RK4 is stable for w dt <= 2 sqrt 2 (dt 1.414), Verlet for w dt < 2 (dt 1).
+    scene = load_scene("chain", ["mode=all", "amplitude=0.3", f"integrator={integrator}", f"dt={dt}", "steps=2000"])
+    s = run_scene(scene, tmp_path / "u", engine, progress=False)
+    assert s["status"] == "unstable"
+    assert "smaller dt" in s["message"] and s["steps_completed"] < 2000
+    assert json.loads((tmp_path / "u" / "summary.json").read_text())["status"] == "unstable"
+
+
+@pytest.mark.parametrize("engine,integrator,dt", [("reference", "rk4", 1.35), ("reference", "verlet", 0.95),
+                                                  ("lammps", "verlet", 0.95)])
+def test_just_inside_the_stability_limit_the_run_is_stable(tmp_path, engine, integrator, dt):
+    scene = load_scene("chain", ["mode=all", "amplitude=0.3", f"integrator={integrator}", f"dt={dt}", "steps=2000"])
+    s = run_scene(scene, tmp_path / "s", engine, progress=False)
+    assert s["status"] == "ok" and s["energy"]["max_abs_rel_error"] < 1.0

@@ -1,0 +1,1 @@
+"""Workflows: each CLI command calls one of these."""

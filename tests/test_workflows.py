@@ -1,0 +1,72 @@
+"""compare, study timestep and validate, end to end."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from twoview.compare import compare_to_dir
+from twoview.engines import run_scene
+from twoview.scene.loader import load_scene
+from twoview.workflows.timestep_study import fit_slope, run_study
+from twoview.workflows.validate import validate
+
+
+def test_fit_slope_recovers_a_power_law():
+    dt = [0.01, 0.02, 0.04, 0.08]
+    assert fit_slope(dt, [3.0 * d**5 for d in dt], [1, 1, 1, 1])[0] == pytest.approx(5.0, abs=1e-12)
+    assert fit_slope(dt, [1e-20] * 4, [10] * 4) is None  # all below the rounding floor
+
+
+def test_compare_writes_record_and_figure(tmp_path):
+    scene = load_scene("chain", ["integrator=verlet", "dt=0.08", "steps=200"])
+    run_scene(scene, tmp_path / "a", "reference", progress=False)
+    run_scene(scene, tmp_path / "b", "lammps", progress=False)
+    rec = compare_to_dir(tmp_path / "a", tmp_path / "b", tmp_path / "c")
+    saved = json.loads((tmp_path / "c" / "comparison.json").read_text())
+    assert (tmp_path / "c" / "comparison.png").stat().st_size > 10_000
+    for key in ("max_position_difference", "max_velocity_difference", "max_energy_difference", "n_frames_compared"):
+        assert saved[key] == rec[key]
+    assert rec["n_frames_compared"] == 21 and rec["max_position_difference"] < 1e-12
+
+
+def test_timestep_study_slopes(tmp_path):
+    # Short run (t = 25.6) keeps the test quick; slopes as in Fig. 4: RK4 5, Verlet 2.
+    s = run_study("chain", [], [0.04, 0.08, 0.16, 0.32], tmp_path / "s", time=25.6, progress=False)
+    saved = json.loads((tmp_path / "s" / "study.json").read_text())
+    assert len(saved["rows"]) == 12
+    assert set(saved["rows"][0]) >= {"engine", "integrator", "dt", "final_rel_error", "max_abs_rel_error",
+                                     "wall_seconds", "force_evaluations"}
+    assert s["slopes"]["reference/rk4"] == pytest.approx(5.0, abs=0.1)
+    assert s["slopes"]["reference/verlet"] == pytest.approx(2.0, abs=0.05)
+    assert s["slopes"]["lammps/verlet"] == pytest.approx(2.0, abs=0.05)
+    assert (tmp_path / "s" / "error_vs_dt.png").is_file()
+
+
+def test_validate_chain_passes_and_reports(tmp_path):
+    r = validate("chain", tmp_path / "v", progress=False)
+    assert r["passed"], [c["name"] for c in r["checks"] if not c["passed"]]
+    saved = json.loads((tmp_path / "v" / "report.json").read_text())
+    assert set(saved) >= {"scene", "passed", "checks"}
+    assert all(set(c) >= {"name", "value", "expected", "tolerance", "passed", "source"} for c in saved["checks"])
+    html = (tmp_path / "v" / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 4
+    assert r["slopes"]["reference/rk4"] == pytest.approx(5.0, abs=0.1)
+
+
+def test_validate_detects_a_wrong_expectation(tmp_path, monkeypatch):
+    # The checks can fail: with the RK4 slope expected at 4 the report must say FAILED and the CLI exit 1.
+    from twoview.workflows import validate as v
+
+    real = v.load_case
+
+    def wrong(builder):
+        case = real(builder)
+        case["checks"]["rk4_slope"]["expected"] = 4.0
+        return case
+
+    monkeypatch.setattr(v, "load_case", wrong)
+    r = validate("chain", tmp_path / "w", progress=False)
+    failed = [c["name"] for c in r["checks"] if not c["passed"]]
+    assert failed == ["rk4_slope"] and not r["passed"]

@@ -1,0 +1,270 @@
+"""Command line: ``twoview COMMAND ...``.  Thin: parse, call one workflow, print.
+
+Exit codes: 0 ok; 1 engine failure or a failed validation; 2 bad input
+(one line on stderr, nothing written); 3 a run that became unstable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import InputError, TwoviewError
+
+EPILOG_RUN = """examples:
+  twoview run chain --engine reference -o out/chain-rk4
+  twoview run chain --engine lammps --dt 0.04 -o out/chain-lammps
+  twoview run chain --engine lammps --np 2 --set mode=all -o out/chain-np2
+exit codes: 0 ok, 1 engine failure, 2 bad input, 3 run became unstable (summary.json says where)"""
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors and exit code 2."""
+
+    def error(self, message):
+        self.exit(2, f"twoview: error: {message} (see {self.prog} --help)\n")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number greater than 0, got {text!r}")
+    return v
+
+
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}")
+    return v
+
+
+def _float_list(text: str) -> list[float]:
+    return [_positive_float(t) for t in text.replace(" ", ",").split(",") if t]
+
+
+def _scene_options(p: argparse.ArgumentParser, run_controls: bool = True) -> None:
+    p.add_argument("scene", metavar="SCENE", help="built-in scene name (see `twoview scenes`) or path to a .toml file")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene parameter or setting (repeatable), e.g. --set mode=all --set title='...'")
+    if run_controls:
+        p.add_argument("--integrator", choices=("rk4", "verlet"), help="time integrator (default: the scene's; "
+                       "the lammps engine uses verlet)")
+        p.add_argument("--dt", type=_positive_float, help="timestep")
+        g = p.add_mutually_exclusive_group()
+        g.add_argument("--time", type=_positive_float, help="duration (steps = round(time/dt))")
+        g.add_argument("--steps", type=_positive_int, help="number of steps")
+        p.add_argument("--thermo-every", type=_positive_int, metavar="N", help="thermo.csv row every N steps (default 1)")
+        p.add_argument("--dump-every", type=_positive_int, metavar="N", help="traj.dump frame every N steps")
+
+
+def build_parser() -> Parser:
+    top = Parser(prog="twoview", description="Particle simulations from Hoover's 'Computational Physics with "
+                 "Particles' as scenes, run on LAMMPS and on a NumPy reference integrator, and compared.")
+    top.add_argument("--version", action="version", version=f"twoview {__version__}")
+    top.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    quiet = argparse.ArgumentParser(add_help=False)
+    quiet.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help="no progress display")
+    sub = top.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    _add = sub.add_parser
+    sub.add_parser = lambda *a, **k: _add(*a, parents=[quiet], **k)
+    sub.required = True
+
+    sub.add_parser("scenes", help="list the built-in scenes", description="List the built-in scenes, one a line.")
+
+    p = sub.add_parser("show", help="print the resolved scene", description="Print the fully resolved scene as TOML.")
+    _scene_options(p)
+
+    p = sub.add_parser("deck", help="write a LAMMPS run directory only",
+                       description="Write in.lmp, data.lmp and scene.toml into DIR. The deck runs unchanged with "
+                       "`lmp -in in.lmp` (or `mpiexec -np N lmp -in in.lmp`) in DIR and writes thermo.csv and "
+                       "traj.dump; `twoview collect DIR` then adds summary.json.")
+    _scene_options(p)
+    p.add_argument("-o", "--out", required=True, metavar="DIR", help="new directory to write")
+
+    p = sub.add_parser("run", help="run a scene on one engine", description="Run a scene and write a run directory "
+                       "(summary.json, thermo.csv, traj.dump, scene.toml).", epilog=EPILOG_RUN,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    _scene_options(p)
+    p.add_argument("--engine", required=True, choices=("lammps", "reference"))
+    p.add_argument("--np", type=_positive_int, default=1, metavar="N",
+                   help="MPI ranks for the lammps engine (runs `mpiexec -np N lmp -in in.lmp`)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR", help="new directory to write")
+
+    p = sub.add_parser("collect", help="add summary.json to a deck run by bare lmp",
+                       description="Make a run directory written by `twoview deck` and run with `lmp -in in.lmp` "
+                       "(or mpiexec) complete, by adding summary.json.")
+    p.add_argument("run_dir", metavar="DIR")
+
+    p = sub.add_parser("compare", help="compare two runs of one scene",
+                       description="Trajectory (float64, minimum image) and energy comparison of two run "
+                       "directories: comparison.json and comparison.png.")
+    p.add_argument("dir_a", metavar="DIR_A")
+    p.add_argument("dir_b", metavar="DIR_B")
+    p.add_argument("-o", "--out", metavar="DIR", help="new directory to write (default: comparison-A-vs-B)")
+
+    p = sub.add_parser("study", help="speed/accuracy studies", description="Studies that run a scene many times.")
+    ssub = p.add_subparsers(dest="study", metavar="STUDY", parser_class=Parser)
+    _sadd = ssub.add_parser
+    ssub.add_parser = lambda *a, **k: _sadd(*a, parents=[quiet], **k)
+    ssub.required = True
+    q = ssub.add_parser("timestep", help="energy error and cost against dt for every engine/integrator pair",
+                        description="Run reference/rk4, reference/verlet and lammps/verlet over a list of dt; write "
+                        "study.json (rows and fitted slopes of log error vs log dt) and figures.")
+    _scene_options(q, run_controls=False)
+    q.add_argument("--dt", required=True, type=_float_list, metavar="LIST", help="comma-separated timesteps")
+    q.add_argument("--time", type=_positive_float, help="duration of every run (default: the scene's)")
+    q.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    p = sub.add_parser("validate", help="run a scene's validation cases and write the report",
+                       description="Run the validation cases of validation/<scene>.toml: report.json and a "
+                       "self-contained report.html with figures. Exit code 1 if any check fails.")
+    _scene_options(p, run_controls=False)
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+    return top
+
+
+def _overrides(args, integrator=None) -> dict:
+    return {"integrator": integrator if integrator is not None else args.integrator, "dt": args.dt,
+            "time": args.time, "steps": args.steps, "thermo_every": args.thermo_every,
+            "dump_every": args.dump_every}
+
+
+def _lammps_integrator(args, scene_integrator: str) -> str | None:
+    """The lammps engine runs Verlet: say so when the scene asked for rk4 and --integrator was not given."""
+    if args.integrator is None and scene_integrator == "rk4":
+        print("twoview: note: the scene's integrator is rk4; the lammps engine integrates with velocity Verlet "
+              "(fix nve), so this run uses verlet", file=sys.stderr)
+        return "verlet"
+    return None
+
+
+def cmd_scenes(args) -> int:
+    from .scene.loader import builtin_scenes, load_scene
+
+    for name in builtin_scenes():
+        s = load_scene(name)
+        print(f"{name:16s} {s.particles.n:6d} particles, {s.dimension}D  {s.title}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    from .scene.loader import load_scene, scene_to_toml
+
+    print(scene_to_toml(load_scene(args.scene, args.sets, _overrides(args))), end="")
+    return 0
+
+
+def _load_for_lammps(args):
+    from .scene.loader import load_scene
+
+    scene = load_scene(args.scene, args.sets, _overrides(args))
+    forced = _lammps_integrator(args, scene.run.integrator)
+    return load_scene(args.scene, args.sets, _overrides(args, forced)) if forced else scene
+
+
+def cmd_deck(args) -> int:
+    from .engines.lammps.deck import write_deck
+    from .rundir import staged
+    from .scene.loader import scene_to_toml
+
+    scene = _load_for_lammps(args)
+    deck = write_deck(scene)
+    with staged(args.out) as stage:
+        deck.write(stage)
+        (stage / "scene.toml").write_text(scene_to_toml(scene))
+    print(f"wrote {args.out}/in.lmp and data.lmp; run with:  cd {args.out} && lmp -in in.lmp")
+    return 0
+
+
+def cmd_run(args) -> int:
+    from .engines import run_scene
+    from .rundir import check_output_dir
+    from .scene.loader import load_scene
+
+    if args.np > 1 and args.engine != "lammps":
+        raise InputError("--np applies to the lammps engine only; the reference engine runs on one core")
+    check_output_dir(args.out)
+    scene = _load_for_lammps(args) if args.engine == "lammps" else load_scene(args.scene, args.sets, _overrides(args))
+    s = run_scene(scene, args.out, args.engine, np_ranks=args.np, progress=not args.quiet)
+    e = s["energy"]
+    print(f"{s['scene']} on {s['engine']}/{s['integrator']}: {s['steps_completed']} of {s['steps']} steps of "
+          f"dt = {s['dt']:g} in {s['wall_seconds']:.3g} s; energy error final {e['final_rel_error']:.3e}, "
+          f"max {e['max_abs_rel_error']:.3e}; status {s['status']} -> {args.out}")
+    if s["status"] != "ok":
+        print(f"twoview: {s['status']}: {s['message']}", file=sys.stderr)
+        return 3
+    return 0
+
+
+def cmd_collect(args) -> int:
+    from .workflows.collect import collect
+
+    s = collect(args.run_dir)
+    print(f"wrote {args.run_dir}/summary.json: status {s['status']}, energy error final "
+          f"{s['energy']['final_rel_error']:.3e}")
+    return 0 if s["status"] == "ok" else 3
+
+
+def cmd_compare(args) -> int:
+    from .compare import compare_to_dir
+
+    out = args.out or f"comparison-{Path(args.dir_a).name}-vs-{Path(args.dir_b).name}"
+    r = compare_to_dir(args.dir_a, args.dir_b, out)
+    print(f"{r['n_frames_compared']} frames compared: max |dx| {r['max_position_difference']:.3e}, max |dv| "
+          f"{r['max_velocity_difference']:.3e}, max |dE| {r['max_energy_difference']:.3e} -> {out}")
+    return 0
+
+
+def cmd_study(args) -> int:
+    from .workflows.timestep_study import run_study
+
+    s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet)
+    for r in s["rows"]:
+        print(f"{r['engine']:9s} {r['integrator']:6s} dt={r['dt']:<8g} max rel error {r['max_abs_rel_error']:.3e}  "
+              f"{r['force_evaluations']:8d} force evals  {r['wall_seconds']:.3g} s  {r['status']}")
+    print("slopes of log error vs log dt: " + ", ".join(
+        f"{k} {v:.3f}" if v is not None else f"{k} n/a" for k, v in s["slopes"].items()))
+    print(f"-> {args.out}/study.json")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from .workflows.validate import validate
+
+    r = validate(args.scene, args.out, args.sets, progress=not args.quiet)
+    for c in r["checks"]:
+        if not c["passed"]:
+            print(f"FAILED {c['name']}: {c['value']} (expected {c['expected']} +- {c['tolerance']})")
+    print(f"{r['scene']}: {r['n_checks'] - r['n_failed']} of {r['n_checks']} checks passed -> "
+          f"{args.out}/report.html")
+    return 0 if r["passed"] else 1
+
+
+COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
+            "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate}
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except TwoviewError as err:
+        print(f"twoview: error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print("twoview: interrupted; nothing was written under the output name", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

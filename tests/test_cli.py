@@ -1,0 +1,71 @@
+"""The command line as a user meets it: help, bad input (exit 2, one line, nothing written), exit codes."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def twoview(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "twoview", *args], capture_output=True, text=True, cwd=cwd,
+                          stdin=subprocess.DEVNULL)
+
+
+@pytest.mark.parametrize("cmd", [[], ["run"], ["study"], ["study", "timestep"], ["show"], ["deck"], ["compare"],
+                                 ["validate"], ["scenes"], ["collect"]])
+def test_help_everywhere(cmd):
+    r = twoview(*cmd, "--help")
+    assert r.returncode == 0 and "usage: twoview" in r.stdout
+
+
+BAD = [
+    (["run", "nosuch", "--engine", "reference"], "unknown scene 'nosuch'"),
+    (["run", "chain", "--engine", "reference", "--set", "nn=3"], "unknown key 'nn'"),
+    (["run", "chain", "--engine", "reference", "--set", "n=abc"], "n must be an integer"),
+    (["run", "chain", "--engine", "reference", "--dt", "0"], "greater than 0"),
+    (["run", "chain", "--engine", "reference", "--dt", "-0.1"], "greater than 0"),
+    (["run", "chain", "--engine", "reference", "--set", "dt=-1"], "greater than 0"),
+    (["run", "chain", "--engine", "gromacs"], "invalid choice"),
+    (["run", "chain", "--engine", "lammps", "--integrator", "rk4"], "velocity Verlet"),
+    (["run", "chain", "--engine", "reference", "--np", "2"], "--np applies to the lammps engine"),
+    (["run", "chain", "--engine", "reference", "--set", "title=a\nshell touch /tmp/twoview-pwned"], "single line"),
+    (["deck", "chain", "--set", "title=$(shell)"], "not accepted"),
+    (["study", "timestep", "chain", "--dt", "0.1,-2"], "greater than 0"),
+    (["validate", "nosuch"], "unknown scene"),
+]
+
+
+@pytest.mark.parametrize("args,message", BAD)
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, message):
+    r = twoview(*args, "-o", "out", cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in r.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_output_directory_holding_a_run_is_refused_and_kept(tmp_path):
+    assert twoview("run", "chain", "--engine", "reference", "--steps", "10", "-q", "-o", "r", cwd=tmp_path).returncode == 0
+    before = (tmp_path / "r" / "summary.json").read_text()
+    r = twoview("run", "chain", "--engine", "lammps", "--steps", "10", "-q", "-o", "r", cwd=tmp_path)
+    assert r.returncode == 2 and "already holds another run" in r.stderr
+    assert (tmp_path / "r" / "summary.json").read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]  # no staging folder left behind
+
+
+def test_run_show_scenes_and_unstable_exit_code(tmp_path):
+    r = twoview("scenes")
+    assert r.returncode == 0 and r.stdout.startswith("chain")
+    r = twoview("show", "chain", "--set", "mode=all", "--dt", "0.5")
+    assert r.returncode == 0 and 'mode = "all"' in r.stdout and "dt = 0.5" in r.stdout
+    r = twoview("run", "chain", "--engine", "reference", "--set", "mode=all", "--set", "amplitude=0.3",
+                "--dt", "1.6", "--steps", "500", "-q", "-o", "u", cwd=tmp_path)
+    assert r.returncode == 3 and "unstable" in r.stderr
+    assert json.loads((tmp_path / "u" / "summary.json").read_text())["status"] == "unstable"
+
+
+def test_lammps_run_from_rk4_scene_says_it_uses_verlet(tmp_path):
+    r = twoview("run", "chain", "--engine", "lammps", "--steps", "20", "-o", "l", cwd=tmp_path)
+    assert r.returncode == 0 and "uses verlet" in r.stderr
+    assert json.loads((tmp_path / "l" / "summary.json").read_text())["integrator"] == "verlet"

@@ -1,0 +1,142 @@
+"""Cell-list neighbour search for the NumPy reference integrator.
+
+Pair forces with a finite range only need the pairs closer than the cutoff
+``rc``.  Space is cut into cells no smaller than ``rc`` along every axis, so
+the partner of any such pair lies in the same or an adjacent cell; looking at
+the 3^d cells around each particle costs O(N) at fixed density instead of the
+O(N^2) of checking every pair.
+"""
+
+import numpy as np
+
+# Cells are made this much (relative) wider than the cutoff, so that the
+# rounding of a position lying exactly on a cell boundary can never put two
+# particles closer than the cutoff two cells apart.
+_CELL_MARGIN = 1e-9
+# Source particles handled per vectorised batch.
+_BLOCK = 4096
+
+
+def _cell_grid(x, lo, hi, periodic, cutoff):
+    """Cell index of every particle along every axis.
+
+    Returns (cell (N, d) int64, ncell (d,) int64).  Periodic axes: positions
+    are wrapped into [lo, hi) and the box is cut into ncell equal cells.
+    Open axes: the grid spans the particles' actual extent.  The grid is
+    coarsened (never below the cutoff) so that it has at most ~2N cells.
+    """
+    n, d = x.shape
+    origin = np.empty(d)
+    length = np.empty(d)
+    for a in range(d):
+        if periodic[a]:
+            origin[a], length[a] = lo[a], hi[a] - lo[a]
+        else:
+            origin[a] = x[:, a].min()
+            length[a] = x[:, a].max() - origin[a]
+    span = length / (cutoff * (1.0 + _CELL_MARGIN))
+    ncell = np.maximum(1, np.floor(np.minimum(span, 2.0 * n + 1))).astype(np.int64)
+    while ncell.prod() > 2 * n + 1:  # sparse open axes: coarsen, at most ~log2 steps
+        a = int(np.argmax(ncell))
+        ncell[a] = max(1, ncell[a] // 2)
+    rel = x - origin
+    for a in range(d):
+        if periodic[a]:
+            rel[:, a] = np.mod(rel[:, a], length[a])
+    scale = np.where(length > 0, ncell / np.where(length > 0, length, 1.0), 0.0)
+    cell = np.floor(rel * scale).astype(np.int64)
+    return np.clip(cell, 0, ncell - 1), ncell
+
+
+def _offsets(ncell, periodic):
+    """Neighbour-cell offsets, (K, d): {-1, 0, 1} per axis, reduced on short
+    periodic axes (1 or 2 cells) so that no two offsets reach the same cell."""
+    per_axis = []
+    for nc, p in zip(ncell, periodic):
+        steps = np.array([-1, 0, 1])
+        if p and nc < 3:
+            steps = np.unique(steps % nc)
+        per_axis.append(steps)
+    grids = np.meshgrid(*per_axis, indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def pairs_within(x, lo, hi, periodic, cutoff):
+    """All unordered pairs closer than `cutoff`, by cell list (O(N)).
+
+    x: (N, d) float64 positions, d in 1, 2, 3 (may lie outside [lo, hi) on
+    periodic axes: wrapped internally).
+    lo, hi: length-d box bounds; periodic: length-d bools (non-periodic axes:
+    particles may be anywhere, the grid covers their actual extent).
+    Returns (i, j, dvec, r): i < j int64 arrays (M,), dvec = x[i] - x[j] by
+    minimum image on periodic axes (M, d), r = |dvec| (M,); a pair is kept
+    when r < cutoff (strictly), so coincident particles give r = 0.
+    Pairs are returned in a deterministic order: sorted by (i, j).
+
+    Raises ValueError if the cutoff is not positive, or is not below half
+    the box length along some periodic axis (a pair could then interact
+    through more than one periodic image).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] not in (1, 2, 3):
+        raise ValueError(f"x must have shape (N, d) with d in 1, 2, 3; got {x.shape}")
+    n, d = x.shape
+    lo = np.broadcast_to(np.asarray(lo, dtype=np.float64), (d,))
+    hi = np.broadcast_to(np.asarray(hi, dtype=np.float64), (d,))
+    periodic = np.broadcast_to(np.asarray(periodic, dtype=bool), (d,))
+    cutoff = float(cutoff)
+    if not cutoff > 0.0 or not np.isfinite(cutoff):
+        raise ValueError(f"cutoff must be positive and finite; got {cutoff}")
+    box = hi - lo
+    for a in np.flatnonzero(periodic):
+        if not box[a] >= 2.0 * cutoff:
+            raise ValueError(
+                f"cutoff {cutoff} must be below half the box length along periodic "
+                f"axis {a} (length {box[a]}): a pair would interact with several images"
+            )
+    if not np.all(np.isfinite(x)):
+        raise ValueError("positions must be finite")
+
+    empty = np.empty(0, dtype=np.int64)
+    if n < 2:
+        return empty, empty.copy(), np.empty((0, d)), np.empty(0)
+
+    # Sort particles by linear cell id (so cells are contiguous in memory);
+    # sorted particle s is original particle order[s]; cell c holds sorted
+    # particles start[c] .. start[c] + counts[c] - 1.
+    cell, ncell = _cell_grid(x, lo, hi, periodic, cutoff)
+    strides = np.cumprod(np.concatenate(([1], ncell[:-1])))
+    lin = cell @ strides
+    order = np.argsort(lin, kind="stable").astype(np.int64, copy=False)
+    xs, cs = x[order], cell[order]
+    counts = np.bincount(lin, minlength=int(ncell.prod()))
+    start = np.cumsum(counts) - counts
+    per_axes = np.flatnonzero(periodic)
+
+    # Sources go in blocks of cell-sorted particles, so that the candidate
+    # arrays stay cache-sized (a loop over N / _BLOCK blocks, not particles).
+    out = []
+    offsets = _offsets(ncell, periodic)
+    for s0 in range(0, n, _BLOCK):
+        cb = cs[s0:s0 + _BLOCK]
+        for off in offsets:
+            nb = cb + off
+            nb = np.where(periodic, nb % ncell, nb)
+            ok = np.all((nb >= 0) & (nb < ncell), axis=1)
+            src, nbl = s0 + np.flatnonzero(ok), nb[ok] @ strides
+            cnt = counts[nbl]
+            # Sorted particle a meets every member b of its neighbour cell.
+            a = np.repeat(src, cnt)
+            b = np.repeat(start[nbl] - (np.cumsum(cnt) - cnt), cnt) + np.arange(a.size)
+            i, j = order[a], order[b]
+            keep = i < j  # each unordered pair once (offsets reach distinct cells)
+            a, b, i, j = a[keep], b[keep], i[keep], j[keep]
+            dvec = xs[a] - xs[b]  # = x[i] - x[j], then minimum image
+            for ax in per_axes:
+                dvec[:, ax] -= box[ax] * np.round(dvec[:, ax] / box[ax])
+            r = np.sqrt(np.sum(dvec * dvec, axis=1))
+            near = r < cutoff
+            out.append((i[near], j[near], dvec[near], r[near]))
+    i, j, dvec, r = (np.concatenate(parts) for parts in zip(*out))
+    srt = np.argsort(i * n + j)  # (i, j) order; the keys are unique
+    return i[srt], j[srt], dvec[srt], r[srt]

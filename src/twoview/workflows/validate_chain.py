@@ -90,8 +90,11 @@ def run_checks(stage, spec, sets, case, progress):
                         note=f"least squares on log|final_rel_error| vs log dt over dt = {fit[2] if fit else []}"))
 
     # Verlet: shadow energy, maximum error, slope, on both engines.
-    verlet_curves, slopes, groups = [], {}, {}
-    for engine, style in (("reference", "-"), ("lammps", "--")):
+    verlet_panels, slopes, groups = [], {}, {}
+    for engine, style in (("reference", "-"), ("lammps", "-")):
+        verlet_curves = []
+        verlet_panels.append({"title": f"velocity Verlet, {engine}" + (" (fix nve)" if engine == "lammps" else ""),
+                              "curves": verlet_curves})
         pts = []
         for dt in dts:
             scene, run_dir, s = runs[(engine, "verlet", dt)]
@@ -105,7 +108,7 @@ def run_checks(stage, spec, sets, case, progress):
                                     s["energy"]["max_abs_rel_error"], expected,
                                     expected * (w[0] * dt / 2.0) ** 2 + 1e-15 * scene.run.steps, c["source"]))
             th = read_thermo(run_dir)
-            verlet_curves.append((f"{engine} dt={dt:g}", th["time"], (th["etotal"] - th["etotal"][0]) / th["etotal"][0],
+            verlet_curves.append((f"dt={dt:g}", th["time"], (th["etotal"] - th["etotal"][0]) / th["etotal"][0],
                                   style))
             pts.append((dt, s["energy"]["max_abs_rel_error"], scene.run.steps))
         fit = fit_slope(*zip(*pts))
@@ -144,9 +147,8 @@ def run_checks(stage, spec, sets, case, progress):
                          [{"title": "Reference RK4 (dotted: exact amplification-factor prediction)",
                            "curves": rk4_curves}],
                          title="Harmonic chain, cf. Hoover 2007 Fig. 4")
-    error_vs_time_figure(fig / "verlet_energy_error.png",
-                         [{"title": "Velocity Verlet: reference (solid) and LAMMPS fix nve (dashed)",
-                           "curves": verlet_curves}])
+    error_vs_time_figure(fig / "verlet_energy_error.png", verlet_panels,
+                         title="Velocity Verlet: bounded energy error, maximum (w dt)^2/4")
     loglog_fit_figure(fig / "slopes.png", groups, "dt", "energy error", slopes,
                       title="Energy error against dt (RK4: final error; Verlet: max error)")
     comparison_figure(fig / "step_for_step.png", series,

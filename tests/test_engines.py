@@ -114,3 +114,39 @@ def test_just_inside_the_stability_limit_the_run_is_stable(tmp_path, engine, int
     scene = load_scene("chain", ["mode=all", "amplitude=0.3", f"integrator={integrator}", f"dt={dt}", "steps=2000"])
     s = run_scene(scene, tmp_path / "s", engine, progress=False)
     assert s["status"] == "ok" and s["energy"]["max_abs_rel_error"] < 1.0
+
+
+def test_lammps_error_carries_lammps_message_and_keeps_the_log(tmp_path, monkeypatch):
+    from twoview.engines.lammps import engine as lammps_engine
+    from twoview.errors import EngineError
+
+    real = lammps_engine.write_deck
+
+    def broken(scene):
+        deck = real(scene)
+        deck.setup.append("bogus_command 1 2")
+        return deck
+
+    monkeypatch.setattr(lammps_engine, "write_deck", broken)
+    scene = load_scene("chain", ["integrator=verlet", "steps=10"])
+    with pytest.raises(EngineError, match="Unknown command: bogus_command"):
+        run_scene(scene, tmp_path / "e", "lammps", progress=False)
+    s = read_summary(tmp_path / "e")
+    assert s["status"] == "error" and "bogus_command" in s["message"]
+    assert (tmp_path / "e" / "log.lammps").is_file()
+
+
+def test_mdanalysis_reads_both_engines_alike(verlet_pair):
+    # Analysis reads dumps through MDAnalysis (float32 positions, box shifted to start at 0).
+    from twoview.trajio import open_universe
+
+    base, scene, _, _ = verlet_pair
+    ua = open_universe(base / "ref" / "traj.dump", dt=scene.run.dt)
+    ub = open_universe(base / "lmp" / "traj.dump", dt=scene.run.dt)
+    assert len(ua.trajectory) == len(ub.trajectory) == len(frame_steps(scene.run.steps, scene.outputs.dump_every))
+    for tsa, tsb in zip(ua.trajectory[::20], ub.trajectory[::20]):
+        pa = ua.atoms.positions[np.argsort(ua.atoms.ids)].copy()
+        pb = ub.atoms.positions[np.argsort(ub.atoms.ids)]
+        d = (pa - pb)[:, 0]
+        d -= 8.0 * np.round(d / 8.0)  # minimum image along the chain
+        assert np.max(np.abs(d)) < 1e-5  # float32 resolution at |x| <= 8

@@ -70,3 +70,14 @@ def test_validate_detects_a_wrong_expectation(tmp_path, monkeypatch):
     r = validate("chain", tmp_path / "w", progress=False)
     failed = [c["name"] for c in r["checks"] if not c["passed"]]
     assert failed == ["rk4_slope"] and not r["passed"]
+
+
+@pytest.mark.slow
+def test_validate_chain_with_every_mode_of_a_longer_chain(tmp_path):
+    # All modes of a 64-particle chain at once: the RK4 prediction sums |R(i w_q dt)|^(2n) over 32 modes,
+    # Verlet's shadow energy holds for the superposition, and the engines still agree step for step.
+    r = subprocess.run([sys.executable, "-m", "twoview", "validate", "chain", "--set", "n=64", "--set", "mode=all",
+                        "--set", "amplitude=0.2", "-q", "-o", str(tmp_path / "v")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rec = json.loads((tmp_path / "v" / "report.json").read_text())
+    assert rec["passed"] and rec["n_checks"] == 25  # no single-mode (w dt)^2/4 checks for mode=all

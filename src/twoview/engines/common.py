@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..rundir import energy_record, read_thermo, versions, write_json
+from ..rundir import THERMO_COLUMNS, energy_record, read_thermo, versions, write_json
 from ..scene.loader import scene_to_toml
 from ..scenes import get_builder
 from ..trajio import last_frame
@@ -16,7 +16,10 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds: float, force_ev
                status: str, message: str, lammps_version: str | None = None, extra: dict | None = None) -> dict:
     """Write summary.json and scene.toml into ``stage`` and return the summary."""
     (stage / "scene.toml").write_text(scene_to_toml(scene))
-    thermo = read_thermo(stage)
+    if (stage / "thermo.csv").is_file() or status == "ok":
+        thermo = read_thermo(stage)
+    else:  # the engine failed before writing any output
+        thermo = {c: np.zeros(0) for c in THERMO_COLUMNS}
     energy = energy_record(thermo)
     steps_done = int(thermo["step"][-1]) if len(thermo["step"]) else 0
     observables: dict = {}

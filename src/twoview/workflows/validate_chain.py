@@ -25,6 +25,8 @@ from ..trajio import iter_frames
 from ..verdicts import Check
 from .timestep_study import fit_slope
 
+EPS = float(np.finfo(float).eps)  # 2.2e-16
+
 
 def _run(stage, spec, sets, engine, integrator, dt, time, dump_every=None, ranks=1, progress=True):
     scene = load_scene(spec, sets, {"dt": dt, "time": time, "integrator": integrator})
@@ -99,8 +101,9 @@ def run_checks(stage, spec, sets, case, progress):
         for dt in dts:
             scene, run_dir, s = runs[(engine, "verlet", dt)]
             c = cfg["verlet_shadow_energy"]
+            budget = c["roundoff_coefficient"] * EPS * (n * p["spacing"] / p["amplitude"]) * (1 + np.sqrt(scene.run.steps))
             checks.append(Check(f"verlet_shadow_energy_drift[{engine}, dt={dt:g}]", shadow_drift(scene, run_dir),
-                                c["expected"], c["roundoff_per_step"] * scene.run.steps, c["source"]))
+                                c["expected"], float(budget), c["source"]))
             if single:
                 c = cfg["verlet_max_error"]
                 expected = (w[0] * dt) ** 2 / 4.0

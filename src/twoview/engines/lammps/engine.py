@@ -28,6 +28,7 @@ def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
     deck = write_deck(scene)
     version = lammps_version()
     label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {np_ranks})" if np_ranks > 1 else "")
+    error = None
     with staged(out_dir) as stage:
         deck.write(stage)
         try:
@@ -37,11 +38,15 @@ def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
             else:
                 ex = run_inprocess(deck, stage, label, progress)
         except EngineError as err:
-            finish_run(scene, stage, engine="lammps", wall_seconds=float("nan"), force_evaluations=0,
-                       status="error", message=str(err), lammps_version=version,
-                       extra={"ranks": np_ranks}) if (stage / "thermo.csv").exists() else None
-            raise
-        summary = finish_run(scene, stage, engine="lammps", wall_seconds=ex.wall_seconds,
-                             force_evaluations=ex.force_evaluations, status=ex.status, message=ex.message,
-                             lammps_version=version, extra={"ranks": np_ranks})
+            # Keep the deck and log.lammps for inspection, with a summary that says what failed.
+            error = EngineError(f"{err} (deck and log.lammps kept in {out_dir})")
+            summary = finish_run(scene, stage, engine="lammps", wall_seconds=None, force_evaluations=0,
+                                 status="error", message=str(err), lammps_version=version,
+                                 extra={"ranks": np_ranks})
+        else:
+            summary = finish_run(scene, stage, engine="lammps", wall_seconds=ex.wall_seconds,
+                                 force_evaluations=ex.force_evaluations, status=ex.status, message=ex.message,
+                                 lammps_version=version, extra={"ranks": np_ranks})
+    if error is not None:
+        raise error
     return summary

@@ -13,7 +13,8 @@ ENERGY_JUMP_BOUND = 1.0
 class Progress:
     """One status line on stderr: ``label  step 500/10240 (5%)  1.2 s``.
 
-    On a terminal it redraws in place; otherwise it prints a line every 10%.
+    On a terminal it redraws in place; otherwise it prints the final line, and a
+    line every 10% once the run has taken more than 2 s.
     """
 
     def __init__(self, label: str, total: int, enabled: bool = True, stream=None):
@@ -36,8 +37,9 @@ class Progress:
                 self.stream.flush()
                 self.last_print = now
         else:
+            # Not a terminal (a log): the final line always, tenths only once a run has taken a while.
             decile = int(10 * frac)
-            if decile > self.last_decile:
+            if step >= self.total or (decile > self.last_decile and now > 2.0):
                 self.stream.write(text + "\n")
                 self.stream.flush()
                 self.last_decile = decile

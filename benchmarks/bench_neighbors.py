@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "src"))
-from twoview.engines.reference.neighbors import pairs_within  # noqa: E402
+from twoview.neighbors import pairs_within  # noqa: E402
 
 DENSITY, CUTOFF = 4.0, 3.0
 SIZES = (1024, 4096, 16384, 65536)

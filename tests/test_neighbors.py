@@ -5,7 +5,7 @@ import itertools
 import numpy as np
 import pytest
 
-from twoview.engines.reference.neighbors import pairs_within
+from twoview.neighbors import pairs_within
 
 
 def brute_pairs(x, lo, hi, periodic, cutoff):

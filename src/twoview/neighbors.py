@@ -1,4 +1,4 @@
-"""Cell-list neighbour search for the NumPy reference integrator.
+"""Cell-list neighbour search: the O(N) pair search shared by the reference engine, the scene builders and analysis.
 
 Pair forces with a finite range only need the pairs closer than the cutoff
 ``rc``.  Space is cut into cells no smaller than ``rc`` along every axis, so

@@ -141,6 +141,8 @@ def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any
         steps = round(typed["time"] / typed["dt"])
         if steps < 1:
             raise InputError(f"time = {typed['time']:g} is shorter than one step of dt = {typed['dt']:g}")
+    elif hasattr(builder, "default_time"):
+        steps = max(1, round(builder.default_time(params) / typed["dt"]))
     else:
         raise InputError(f"{where} must set time or steps in [run]")
     if steps > MAX_STEPS or not math.isfinite(steps * typed["dt"]):

@@ -87,6 +87,30 @@ class HarmonicBonds:
 
 
 @dataclass(frozen=True)
+class PairPotential:
+    """A pair potential ``name`` (see physics.potentials) with parameters, and how LAMMPS represents it.
+
+    ``representation``: "exact" (the formula: LAMMPS ``pair_style lepton``) or
+    "table" (``pair_style table``, ``table_points`` points, ``table_style``
+    linear|spline, ``table_spacing`` r|rsq, inner cutoff ``table_rlo``).
+    """
+
+    name: str
+    params: tuple  # ((key, value), ...) so that the dataclass stays hashable and frozen
+    cutoff: float
+    representation: str = "exact"
+    table_points: int = 0
+    table_style: str = "spline"
+    table_spacing: str = "rsq"
+    table_rlo: float = 1e-6
+    kind: str = field(default="pair", init=False)
+
+    @property
+    def param_dict(self) -> dict:
+        return dict(self.params)
+
+
+@dataclass(frozen=True)
 class RunControl:
     integrator: str  # "rk4" | "verlet"
     dt: float

@@ -3,7 +3,9 @@
 A builder module provides ``DESCRIPTION``, ``PARAMETERS`` (name -> Param),
 ``OBSERVABLES`` (name -> meaning, the names it reports in summary.json),
 ``build(params) -> dict`` (box, particles, interactions, fields, walls) and
-``observables(scene, x, v, thermo) -> dict``.
+``observables(scene, x, v, thermo) -> dict``, and optionally
+``default_time(params)``, the duration used when a scene file sets neither
+time nor steps.
 """
 
 from __future__ import annotations
@@ -11,9 +13,9 @@ from __future__ import annotations
 from types import ModuleType
 
 from ..errors import InputError
-from . import chain
+from . import chain, free_expansion
 
-BUILDERS: dict[str, ModuleType] = {"chain": chain}
+BUILDERS: dict[str, ModuleType] = {"chain": chain, "free-expansion": free_expansion}
 
 
 def get_builder(name: str) -> ModuleType:

@@ -16,9 +16,11 @@ import numpy as np
 from ... import __version__
 from ...errors import EngineUnavailable
 from ...physics.bonds import lammps_bond_coeff
+from ...physics.potentials import make_potential
+from .tables import table_text
 from ...safe_text import check_title
 
-SUPPORTED = {"harmonic_bonds"}
+SUPPORTED = {"harmonic_bonds", "pair"}
 DUMP_COLUMNS = "id type x y z vx vy vz"
 
 
@@ -169,11 +171,30 @@ def write_deck(scene) -> Deck:
             setup.append("bond_style harmonic")
         setup.append(f"bond_coeff {bt} {num(lammps_bond_coeff(b.k))} {num(b.r0)}"
                      f"   # phi = (k/2)(r - r0)^2 with k = {num(b.k)}; LAMMPS's K = k/2")
-    if bonds:
+    pairs = [o for o in scene.interactions if o.kind == "pair"]
+    files, skin = {}, 0.3
+    if len(pairs) > 1 or len({int(t) for t in scene.particles.types}) > 1 and pairs:
+        raise EngineUnavailable("the LAMMPS engine writes one pair potential between particles of one type")
+    for pair in pairs:
+        pot = make_potential(pair)
+        rc = num(pair.cutoff)
+        skin = float(f"{0.3 * float(pair.cutoff):.6g}")  # as the reference engine's neighbour list
+        if pair.representation == "exact":
+            setup += [f"pair_style lepton {rc}",
+                      f'pair_coeff 1 1 "{pot.lepton()}" {rc}   # {pair.name} potential, exact expression']
+        else:
+            fname, key = f"{pair.name}.table", pair.name.upper()
+            files[fname] = table_text(pot, key, pair.table_points, pair.table_rlo, pair.table_spacing,
+                                      f"{pair.name} potential, " + " ".join(f"{k}={v}" for k, v in pair.params)
+                                      + f", written by twoview {__version__}")
+            setup += [f"pair_style table {pair.table_style} {pair.table_points}",
+                      f"pair_coeff 1 1 {fname} {key} {rc}   # {pair.name} potential, "
+                      f"{pair.table_points}-point {pair.table_spacing} table, inner cutoff {num(pair.table_rlo)}"]
+    if bonds and not pairs:
         # No pair style: ghost atoms must still reach every bond partner.
         setup.append(f"comm_modify cutoff {num(2.0 * _max_bond_length(scene) + 0.3)}")
     setup += [
-        "neighbor 0.3 bin",
+        f"neighbor {num(skin)} bin",
         "neigh_modify every 1 delay 0 check yes",
         f"timestep {num(scene.run.dt)}",
         "fix twv_nve all nve",
@@ -192,4 +213,4 @@ def write_deck(scene) -> Deck:
         f"thermo {max(1, steps // 10)}",
     ]
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
-                thermo_every=t_every, dump_every=d_every)
+                thermo_every=t_every, dump_every=d_every, files=files)

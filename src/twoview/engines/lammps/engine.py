@@ -11,6 +11,7 @@ from ..common import finish_run
 from .deck import write_deck
 from .execute import run_inprocess, run_mpiexec
 from .loader import lammps_version
+from .tabulation import pair_force_error
 
 
 def scan_thermo(folder, dt: float) -> tuple[str, str]:
@@ -22,6 +23,19 @@ def scan_thermo(folder, dt: float) -> tuple[str, str]:
         if bad:
             return "unstable", bad
     return "ok", ""
+
+
+def potential_record(scene, ex) -> dict:
+    """How LAMMPS represented each pair potential, and its measured force error."""
+    pairs = [o for o in scene.interactions if o.kind == "pair"]
+    if not pairs:
+        return {}
+    p = pairs[0]
+    rec = {"representation": p.representation}
+    if p.representation == "table":
+        rec.update(points=p.table_points, style=p.table_style, spacing=p.table_spacing, inner_cutoff=p.table_rlo)
+    rec["force_error"] = ex.measurements or "not measured (run under mpiexec)"
+    return {"potential": rec}
 
 
 def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
@@ -36,7 +50,9 @@ def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
                 ex = run_mpiexec(deck, stage, np_ranks, label, progress)
                 ex.status, ex.message = scan_thermo(stage, scene.run.dt)
             else:
-                ex = run_inprocess(deck, stage, label, progress)
+                pairs = [o for o in scene.interactions if o.kind == "pair"]
+                measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None
+                ex = run_inprocess(deck, stage, label, progress, measure=measure)
         except EngineError as err:
             # Keep the deck and log.lammps for inspection, with a summary that says what failed.
             error = EngineError(f"{err} (deck and log.lammps kept in {out_dir})")
@@ -46,7 +62,7 @@ def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
         else:
             summary = finish_run(scene, stage, engine="lammps", wall_seconds=ex.wall_seconds,
                                  force_evaluations=ex.force_evaluations, status=ex.status, message=ex.message,
-                                 lammps_version=version, extra={"ranks": np_ranks})
+                                 lammps_version=version, extra={"ranks": np_ranks, **potential_record(scene, ex)})
     if error is not None:
         raise error
     return summary

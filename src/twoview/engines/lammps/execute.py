@@ -30,6 +30,7 @@ class Execution:
     message: str
     force_evaluations: int
     wall_seconds: float
+    measurements: list | None = None
 
 
 def _lammps_message(err: Exception) -> str:
@@ -37,13 +38,16 @@ def _lammps_message(err: Exception) -> str:
     return text or type(err).__name__
 
 
-def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20) -> Execution:
+def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None) -> Execution:
+    """Run the deck in this process.  ``measure(lmp, step) -> dict``, if given, is called after the
+    first chunk and at the end (its time is not counted in wall_seconds)."""
     lmp_cls = lammps_class()
     old = os.getcwd()
     os.chdir(folder)
     t0 = time.perf_counter()
     lmp = None
     done, runs, m, status, message = 0, 0, 0, "ok", ""
+    measured, t_measure = [], 0.0
     try:
         lmp = lmp_cls(cmdargs=["-log", "log.lammps", "-screen", "none", "-nocite"])
         lmp.commands_list(deck.setup)
@@ -64,6 +68,10 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             if bad:
                 status, message = "unstable", bad
                 break
+            if measure is not None and (runs == 1 or done == deck.steps):
+                tm = time.perf_counter()
+                measured.append(measure(lmp, done))
+                t_measure += time.perf_counter() - tm
             bar.update(done)
         bar.done()
         lmp.commands_list(deck.final_output(done))
@@ -79,7 +87,7 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             lmp.close()
         os.chdir(old)
     # Verlet: one force evaluation per step plus one in the setup of each run command.
-    return Execution(status, message, done + runs, time.perf_counter() - t0)
+    return Execution(status, message, done + runs, time.perf_counter() - t0 - t_measure, measured or None)
 
 
 def _first_energy(folder: Path) -> tuple[float, float, float]:

@@ -1,0 +1,31 @@
+"""Measure LAMMPS's pair forces against the exact formula on the configuration it actually holds.
+
+For a table this is the tabulation error; for the lepton expression it should
+be rounding only.  The exact forces come from the physics layer through the
+reference engine's force function, evaluated on LAMMPS's own positions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..reference.forces import ForceFunction
+
+
+def pair_force_error(lmp, scene, step: int) -> dict:
+    """max |F_lammps - F_exact| / rms |F_exact| and the relative energy error at the current step."""
+    n, d = scene.particles.n, scene.dimension
+    x = np.array(lmp.gather_atoms("x", 1, 3), dtype=float).reshape(n, 3)[:, :d]
+    f_lmp = np.array(lmp.gather_atoms("f", 1, 3), dtype=float).reshape(n, 3)[:, :d]
+    pe_lmp = float(lmp.extract_compute("twv_pe", 0, 0))
+    f_ex, pe_ex = ForceFunction(scene)(x)
+    rms = float(np.sqrt(np.mean(np.sum(f_ex * f_ex, axis=1))))
+    df = np.sqrt(np.sum((f_lmp - f_ex) ** 2, axis=1))
+    return {
+        "step": int(step),
+        "force_max_abs_error": float(df.max()),
+        "force_rms": rms,
+        "force_max_rel_error": float(df.max() / rms) if rms > 0 else None,
+        "force_rms_rel_error": float(np.sqrt(np.mean(df * df)) / rms) if rms > 0 else None,
+        "energy_rel_error": float((pe_lmp - pe_ex) / abs(pe_ex)) if pe_ex else None,
+    }

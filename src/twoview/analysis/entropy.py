@@ -1,0 +1,180 @@
+"""Entropy of the free expansion (Hoover 2007, section III, Fig. 7) from local ideal-gas thermodynamics.
+
+With k = 1 the ideal-gas entropy per particle is ``S/N = ln(V T)`` up to a
+constant, ``V = 1/rho`` the volume per particle and ``T`` the local thermal
+energy (the velocity fluctuation about the local mean flow).  Three
+estimators, each returning S/N for one frame (only differences in time carry
+meaning):
+
+* :func:`particle_entropy` - mean over particles of ``ln(T_i / rho_i)``,
+  smooth-particle averages at the particles (Fig. 7, lower curve);
+  particles with no neighbour within ``h`` (a lone particle ahead of the
+  expansion front has T_i = 0 by construction) are left out, as cells with
+  fewer than 2 particles are left out of the cell estimator;
+* :func:`cell_entropy` - ``sum_c N_c ln(T_c / rho_c) / sum_c N_c`` over
+  square cells about ``h`` wide (Fig. 7, dots);
+* :func:`total_ke_entropy` - as the particle estimator but with the total
+  kinetic energy ``<m v^2>/2`` in place of ``T``: the flow energy is counted
+  as heat, so it rises during the adiabatic expansion (Fig. 7, upper curves);
+  the same particles as the particle estimator.
+
+All three are biased by the finite number of particles sampled per average
+(about ``-1.5 / N_eff`` for a Maxwellian, with N_eff ~ rho / int w^2 for the
+smooth-particle ones and the cell count for the cell one), so an ideal
+fourfold expansion at fixed h changes them by slightly less than ln 4.
+Note that T here is the kinetic (velocity-fluctuation) temperature only.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, ReadError
+from .fields import cell_fields, particle_fields
+
+
+def _particle_estimates(f: dict) -> dict:
+    """Both particle estimators from :func:`particle_fields` output, over particles with a neighbour."""
+    keep = f["neighbours"] >= 2
+    if not keep.any():
+        return {"particle": float("nan"), "total_ke": float("nan"), "isolated": int(keep.size),
+                "mean_temperature": float("nan")}
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return {"particle": float(np.mean(np.log(f["temperature"][keep] / f["rho"][keep]))),
+                "total_ke": float(np.mean(np.log(f["temperature_total"][keep] / f["rho"][keep]))),
+                "isolated": int(keep.size - keep.sum()),
+                "mean_temperature": float(np.mean(f["temperature"][keep]))}
+
+
+def particle_entropy(x, v, masses, lo, hi, h: float) -> float:
+    """Mean over particles (with a neighbour within h) of ``ln(T_i / rho_i)``; x, v (N, 2), periodic box [lo, hi)."""
+    return _particle_estimates(particle_fields(x, v, masses, lo, hi, h))["particle"]
+
+
+def total_ke_entropy(x, v, masses, lo, hi, h: float) -> float:
+    """Mean over particles (with a neighbour) of ``ln(T_total,i / rho_i)``, ``T_total = <m v^2>/2`` (flow kept)."""
+    return _particle_estimates(particle_fields(x, v, masses, lo, hi, h))["total_ke"]
+
+
+def cells_per_side(lo, hi, h: float) -> tuple[int, int]:
+    """The integer number of cells per side closest to L/h (at least 1), per axis."""
+    box = np.asarray(hi, float)[:2] - np.asarray(lo, float)[:2]
+    return tuple(int(max(1, round(b / h))) for b in box)
+
+
+def cell_entropy(x, v, masses, lo, hi, h: float, cells=None) -> float:
+    """``sum_c N_c ln(T_c / rho_c) / sum_c N_c`` over cells with at least 2 particles.
+
+    ``cells``: cells per side (int or pair); default :func:`cells_per_side`
+    (cells about ``h`` wide).  Cells with fewer than 2 particles have no
+    temperature and are left out of both sums.
+    """
+    c = cells_per_side(lo, hi, h) if cells is None else cells
+    f = cell_fields(x, v, masses, lo, hi, c)
+    ok = np.isfinite(f["temperature"])
+    n = f["count"][ok]
+    if n.sum() == 0:
+        return float("nan")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return float(np.sum(n * np.log(f["temperature"][ok] / f["rho"][ok])) / n.sum())
+
+
+def frame_entropies(x, v, masses, lo, hi, h: float) -> dict:
+    """All three estimators for one frame (the particle sums computed once), and ``isolated``:
+    the number of particles without a neighbour, left out of the particle estimators."""
+    out = _particle_estimates(particle_fields(x, v, masses, lo, hi, h))
+    out["cell"] = cell_entropy(x, v, masses, lo, hi, h)
+    return out
+
+
+def run_masses(run_dir: str | Path, n: int, masses=None) -> np.ndarray:
+    """Particle masses (n,) in id order: ``masses`` if given, else the run's scene.toml, else 1 if it has none."""
+    run_dir = Path(run_dir)
+    if masses is None:
+        from ..scene.loader import load_scene
+
+        try:
+            masses = load_scene(str(run_dir / "scene.toml")).particles.masses
+        except InputError:
+            if (run_dir / "scene.toml").exists():
+                raise
+            masses = 1.0
+    try:
+        return np.broadcast_to(np.asarray(masses, float), (n,)).copy()
+    except ValueError:
+        raise InputError(f"{np.size(masses)} masses given for a trajectory of {n} particles") from None
+
+
+def dump_geometry(path: Path) -> dict:
+    """Box of the first frame, read in float64 from the dump header: lo, hi (3,), periodic (3,)."""
+    from ..trajio import iter_frames
+
+    frames = iter_frames(path)
+    try:
+        first = next(frames, None)
+    finally:
+        frames.close()
+    if first is None:
+        raise ReadError(f"trajectory {str(path)!r} holds no frame")
+    if not (first.periodic[0] and first.periodic[1]):
+        raise InputError(f"{path}: field analysis needs a box periodic in x and y")
+    z = first.columns.get("z")
+    if z is not None and z.size and np.ptp(z) > 0:
+        raise InputError(f"{path}: field analysis is two-dimensional, but particles have different z")
+    return {"lo": first.lo, "hi": first.hi, "periodic": first.periodic, "n": first.ids.size}
+
+
+def stream_frames(run_dir: str | Path, frames=None, every: int = 1):
+    """Yield (frame index, time, x (N, 2), v (N, 2)) float64, id order, read one at a time by MDAnalysis.
+
+    ``frames``: frame indices to read (default all, ``every``-th).  Positions
+    come back from MDAnalysis as float32 in a box shifted to start at 0; the
+    dump's lower bounds are added back (float32 resolution, ~1e-5 at |x| ~ 100).
+    """
+    from ..rundir import read_summary
+    from ..trajio import open_universe
+
+    run_dir = Path(run_dir)
+    dt = float(read_summary(run_dir)["dt"])
+    path = run_dir / "traj.dump"
+    geo = dump_geometry(path)
+    u = open_universe(path, dt)
+    order = np.argsort(u.atoms.ids, kind="stable")
+    lo = geo["lo"][:2]
+    every = int(every)
+    if every < 1:
+        raise InputError(f"every must be a positive integer; got {every}")
+    trajectory = u.trajectory[::every] if frames is None else u.trajectory[list(frames)]
+    for ts in trajectory:
+        if not ts.has_velocities:
+            raise ReadError(f"{path}: frame {ts.frame} has no velocities (vx vy vz columns)")
+        x = ts.positions[order, :2].astype(np.float64) + lo
+        v = ts.velocities[order, :2].astype(np.float64)
+        yield ts.frame, float(ts.time), x, v
+
+
+def entropy_series(run_dir: str | Path, h: float, every: int = 1, masses=None) -> dict:
+    """S/N of the three estimators at every ``every``-th frame of ``run_dir/traj.dump``.
+
+    Frames are streamed through MDAnalysis (memory: one frame).  ``masses``:
+    (N,) in id order or a scalar; None reads them from the run's scene.toml,
+    or takes unit masses if the run has none.  Returns (n_frames,) arrays
+    ``time``, ``particle``, ``cell``, ``total_ke``, ``frame``, ``isolated``
+    (particles left out of the particle estimators) and ``mean_temperature``
+    (mean T_i over the particles kept).
+    """
+    run_dir = Path(run_dir)
+    geo = dump_geometry(run_dir / "traj.dump")
+    m = run_masses(run_dir, geo["n"], masses)
+    lo, hi = geo["lo"][:2], geo["hi"][:2]
+    keys = ("particle", "cell", "total_ke", "isolated", "mean_temperature")
+    out = {k: [] for k in ("frame", "time", *keys)}
+    for frame, time, x, v in stream_frames(run_dir, every=every):
+        s = frame_entropies(x, v, m, lo, hi, h)
+        out["frame"].append(frame)
+        out["time"].append(time)
+        for k in keys:
+            out[k].append(s[k])
+    return {k: np.asarray(val, dtype=np.int64 if k in ("frame", "isolated") else float) for k, val in out.items()}

@@ -52,6 +52,24 @@ def _float_list(text: str) -> list[float]:
     return [_positive_float(t) for t in text.replace(" ", ",").split(",") if t]
 
 
+def _int_list(text: str) -> list[int]:
+    return [_positive_int(t) for t in text.replace(" ", ",").split(",") if t]
+
+
+def _time_list(text: str) -> list[float]:
+    out = []
+    for t in text.replace(" ", ",").split(","):
+        if t:
+            try:
+                v = float(t)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"expected numbers, got {t!r}") from None
+            if not v >= 0 or v == float("inf"):
+                raise argparse.ArgumentTypeError(f"expected times of at least 0, got {t!r}")
+            out.append(v)
+    return out
+
+
 def _scene_options(p: argparse.ArgumentParser, run_controls: bool = True) -> None:
     p.add_argument("scene", metavar="SCENE", help="built-in scene name (see `twoview scenes`) or path to a .toml file")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -125,10 +143,47 @@ def build_parser() -> Parser:
     q.add_argument("--time", type=_positive_float, help="duration of every run (default: the scene's)")
     q.add_argument("-o", "--out", required=True, metavar="DIR")
 
+    q = ssub.add_parser("sizes", help="the scene at several particle numbers: entropy curves (Fig. 7)",
+                        description="Run the scene at each N (its default duration, e.g. two sound-traversal "
+                        "times) and draw the entropy increase against t / traversal time per N (Fig. 7 analogue): "
+                        "study.json, fig7.png.")
+    _scene_options(q, run_controls=False)
+    q.add_argument("--n", type=_int_list, default=None, metavar="LIST",
+                   help="comma-separated particle numbers (default 1024,2304,4096,9216,16384)")
+    q.add_argument("--engine", choices=("lammps", "reference"), default="lammps")
+    q.add_argument("--integrator", choices=("rk4", "verlet"), help="default: verlet on lammps, the scene's on reference")
+    q.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    p = sub.add_parser("fields", help="smooth-particle field averages of a run on a grid (Fig. 6)",
+                       description="Density, velocity, kinetic energy and temperature (the thermal fluctuation "
+                       "<v^2> - <v>^2) averaged with Lucy's weight on a G x G grid at chosen times: fields.npz, "
+                       "fields.json, a contour figure per time and fig6.png (above/below-average regions).")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--grid", type=_positive_int, default=64, metavar="G", help="grid points per axis (default 64)")
+    p.add_argument("--times", type=_time_list, metavar="LIST", help="times to sample (nearest frames; default: 5 "
+                   "evenly spread)")
+    p.add_argument("--h", type=_positive_float, help="weight-function range (default: the scene's h, else 3)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    p = sub.add_parser("entropy", help="entropy against time for a run (Fig. 7)",
+                       description="S/Nk = ln(V T) from the local thermal fluctuation, particle-based and "
+                       "cell-based, and the total-kinetic-energy variant: entropy.json, entropy.png.")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--every", type=_positive_int, default=1, metavar="K", help="use every K-th frame")
+    p.add_argument("--h", type=_positive_float, help="weight-function range (default: the scene's h, else 3)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    p = sub.add_parser("partition", help="energy partition K/N and Phi/N against time, with the plateau",
+                       description="K/N and Phi/N from thermo.csv, the plateau (mean and spread over the last "
+                       "quarter of the run) and the mean-field values: partition.json, partition.png.")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+
     p = sub.add_parser("validate", help="run a scene's validation cases and write the report",
                        description="Run the validation cases of validation/<scene>.toml: report.json and a "
                        "self-contained report.html with figures. Exit code 1 if any check fails.")
     _scene_options(p, run_controls=False)
+    p.add_argument("--quick", action="store_true", help="the small, fast variant of the cases (where the scene has one)")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
     return top
 
@@ -226,6 +281,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_study(args) -> int:
+    if args.study == "sizes":
+        return cmd_sizes(args)
     from .workflows.timestep_study import run_study
 
     s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet)
@@ -241,7 +298,9 @@ def cmd_study(args) -> int:
 def cmd_validate(args) -> int:
     from .workflows.validate import validate
 
-    r = validate(args.scene, args.out, args.sets, progress=not args.quiet)
+    r = validate(args.scene, args.out, args.sets, progress=not args.quiet, quick=args.quick)
+    if args.quick and not r["quick"]:
+        print(f"twoview: note: {r['scene']} has no --quick variant; the full validation ran", file=sys.stderr)
     for c in r["checks"]:
         if not c["passed"]:
             print(f"FAILED {c['name']}: {c['value']} (expected {c['expected']} +- {c['tolerance']})")
@@ -250,8 +309,63 @@ def cmd_validate(args) -> int:
     return 0 if r["passed"] else 1
 
 
+def _scene_h(run_dir, given):
+    """The weight-function range: --h, else the run's scene parameter h, else 3."""
+    import tomllib
+
+    if given is not None:
+        return given
+    try:
+        return float(tomllib.loads((Path(run_dir) / "scene.toml").read_text())["parameters"]["h"])
+    except (OSError, KeyError, ValueError, tomllib.TOMLDecodeError):
+        return 3.0
+
+
+def cmd_sizes(args) -> int:
+    from .workflows.size_study import DEFAULT_SIZES, run_size_study
+
+    s = run_size_study(args.scene, args.sets, args.n or DEFAULT_SIZES, args.out, engine=args.engine,
+                       integrator=args.integrator, progress=not args.quiet)
+    for r in s["rows"]:
+        print(f"N = {r['n']:6d}: {r['steps']} steps in {r['wall_seconds']:.3g} s ({r['atom_steps_per_second']:.3g} "
+              f"atom-steps/s); plateau K/N {r['ke_per_particle_plateau']['mean']:.4f}; entropy increase "
+              f"{r['entropy_increase_final']['particle']:.3f} (particle), {r['entropy_increase_final']['cell']:.3f} (cell)")
+    print(f"-> {args.out}/study.json, {args.out}/fig7.png")
+    return 0
+
+
+def cmd_fields(args) -> int:
+    from .workflows.analysis import fields_workflow
+
+    r = fields_workflow(args.run_dir, args.out, grid=args.grid, times=args.times, h=_scene_h(args.run_dir, args.h))
+    print(f"fields on a {args.grid} x {args.grid} grid at t = "
+          f"{', '.join(f'{t:g}' for t in r.get('times_used', []))} -> {args.out}/fields.npz, {args.out}/fig6.png")
+    return 0
+
+
+def cmd_entropy(args) -> int:
+    from .workflows.analysis import entropy_workflow
+
+    r = entropy_workflow(args.run_dir, args.out, h=_scene_h(args.run_dir, args.h), every=args.every)
+    print("entropy increase S(t_end)/Nk - S(0)/Nk: " + ", ".join(
+        f"{k} {v:.4f}" for k, v in r["final_delta"].items()) + f" -> {args.out}/entropy.png")
+    return 0
+
+
+def cmd_partition(args) -> int:
+    from .workflows.analysis import partition_workflow
+
+    r = partition_workflow(args.run_dir, args.out)
+    pl = r["plateau"]
+    print(f"plateau over t = {pl['window'][0]:g}..{pl['window'][1]:g}: K/N {pl['ke_per_particle']['mean']:.5f} "
+          f"+- {pl['ke_per_particle']['std']:.2g}, Phi/N {pl['pe_per_particle']['mean']:.5f} "
+          f"+- {pl['pe_per_particle']['std']:.2g} (mean field 1.5, 0.5) -> {args.out}/partition.png")
+    return 0
+
+
 COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
-            "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate}
+            "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate, "fields": cmd_fields,
+            "entropy": cmd_entropy, "partition": cmd_partition}
 
 
 def main(argv=None) -> int:

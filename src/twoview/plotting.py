@@ -82,3 +82,87 @@ def loglog_fit_figure(path: Path, groups: dict, xlabel: str, ylabel: str, slopes
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def partition_compare_figure(path: Path, parts: dict, rpa: dict, mean_field: dict) -> None:
+    """K/N and Phi/N against time for several runs (``parts``: label -> energy_partition record)."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(10.5, 4))
+    for label, part in parts.items():
+        ax[0].plot(part["time"], part["ke_per_particle"], lw=1, label=label)
+        ax[1].plot(part["time"], part["pe_per_particle"], lw=1, label=label)
+    for a, key, name in ((ax[0], "ke_per_particle", "K/N"), (ax[1], "pe_per_particle", "Phi/N")):
+        a.axhline(rpa[key], color="k", ls="--", lw=0.8, label=f"RPA {rpa[key]:.4f}")
+        a.axhline(mean_field[key], color="gray", ls=":", lw=0.8, label=f"mean field {mean_field[key]:g}")
+        a.set_xlabel("time")
+        a.set_ylabel(name)
+        a.legend(fontsize=7)
+    fig.suptitle("Energy partition of the free expansion", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def entropy_compare_figure(path: Path, series: dict) -> None:
+    """S/N - S(0)/N for the three estimators, one line style per run (``series``: label -> entropy_series)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    styles = ["-", "--", ":", "-."]
+    for (label, s), ls in zip(series.items(), styles):
+        for key, colour, name in (("particle", "C0", "particle-based"), ("cell", "C1", "cell-based"),
+                                  ("total_ke", "C3", "total-KE variant")):
+            y = np.asarray(s[key]) - s[key][0]
+            ax.plot(s["time"], y, ls, color=colour, lw=1.2, label=f"{name}, {label}")
+    ax.axhline(np.log(4.0), color="gray", lw=0.8, ls=":", label="ln 4 (volume change alone)")
+    ax.set_xlabel("time")
+    ax.set_ylabel("S/Nk - S(0)/Nk")
+    ax.legend(fontsize=7)
+    ax.set_title("Entropy of the free expansion (cf. Hoover 2007 Fig. 7)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def divergence_figure(path: Path, curves: dict, fit: dict | None, title: str = "") -> None:
+    """max |dx| against time on a log axis for each labelled (t, d); the fitted exponential as a dashed line."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4.3))
+    for label, (t, d) in curves.items():
+        ax.semilogy(t, floor_log(d), lw=1.2, label=label)
+    if fit:
+        t0, t1 = fit["window"]
+        tt = np.linspace(t0, t1, 50)
+        curve = curves[next(iter(curves))]
+        sel = (np.asarray(curve[0]) >= t0) & (np.asarray(curve[0]) <= t1)
+        c = np.mean(np.log(floor_log(np.asarray(curve[1])[sel])) - fit["rate"] * np.asarray(curve[0])[sel])
+        ax.semilogy(tt, np.exp(c + fit["rate"] * tt), "k--", lw=0.8, label=f"exp({fit['rate']:.3g} t)")
+    ax.set_xlabel("time")
+    ax.set_ylabel("max |dx|")
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def sizes_entropy_figure(path: Path, curves: dict, title: str = "") -> None:
+    """Fig. 7 analogue: S/Nk - S(0)/Nk against t / t_traversal per N; particle-based lines, cell-based dots,
+    the total-KE variant dashed."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.8))
+    for k, (n, c) in enumerate(sorted(curves.items())):
+        col = f"C{k}"
+        t = np.asarray(c["t_over_traversal"])
+        ax.plot(t, c["particle"], "-", color=col, lw=1.2, label=f"N = {n}")
+        ax.plot(t, c["cell"], ".", color=col, ms=3)
+        ax.plot(t, c["total_ke"], "--", color=col, lw=0.9)
+    ax.axhline(np.log(4.0), color="gray", lw=0.8, ls=":")
+    ax.set_xlabel("t / sound-traversal time")
+    ax.set_ylabel("S/Nk - S(0)/Nk")
+    ax.set_title((title + "\n" if title else "") + "lines: particle-based, dots: cell-based, dashed: total-KE variant",
+                 fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -15,9 +15,9 @@ from ..report import render_html
 from ..rundir import staged, versions, write_json
 from ..scene.loader import inputs_dir, load_scene
 from ..verdicts import report_record
-from . import validate_chain
+from . import validate_chain, validate_free_expansion
 
-VALIDATORS = {"chain": validate_chain}
+VALIDATORS = {"chain": validate_chain, "free-expansion": validate_free_expansion}
 
 
 def validation_dir() -> Path:
@@ -32,9 +32,14 @@ def load_case(builder: str) -> dict:
     return tomllib.loads(path.read_text())
 
 
-def validate(spec: str, out_dir, sets=(), progress: bool = True) -> dict:
+def validate(spec: str, out_dir, sets=(), progress: bool = True, quick: bool = False) -> dict:
+    """Run the validation cases of ``spec``; ``quick`` applies the case's [quick] settings first."""
     scene = load_scene(spec, sets)
     case = load_case(scene.builder)
+    quick = quick and "quick" in case  # scenes without a quick variant already validate in seconds
+    if quick:
+        sets = [*case["quick"]["set"], *sets]
+        scene = load_scene(spec, sets)
     module = VALIDATORS[scene.builder]
     with staged(out_dir) as stage:
         (stage / "runs").mkdir()
@@ -42,7 +47,7 @@ def validate(spec: str, out_dir, sets=(), progress: bool = True) -> dict:
         checks, figures, notes, extra = module.run_checks(stage, spec, list(sets), case, progress)
         from ..engines.lammps.loader import lammps_version
 
-        record = report_record(scene.name, checks, versions=versions(lammps_version()), **extra)
+        record = report_record(scene.name, checks, versions=versions(lammps_version()), quick=quick, **extra)
         write_json(stage / "report.json", record)
         html = render_html(record, [(cap, stage / "figures" / name) for cap, name in figures], notes,
                            title=f"twoview validation: {scene.title}")

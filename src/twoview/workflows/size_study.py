@@ -1,0 +1,63 @@
+"""Size study: the same scene at several particle numbers (Hoover 2007, Fig. 7: entropy against time per N).
+
+Each size runs with the scene's own defaults (its duration scales with the box,
+two sound-traversal times for the free expansion) into ``runs/n<N>/``, with
+about ``frames`` trajectory frames.  Entropy curves are drawn against
+t / t_traversal so that the sizes share one axis.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..analysis.entropy import entropy_series
+from ..analysis.partition import energy_partition
+from ..engines import run_scene
+from ..errors import InputError
+from ..plotting import sizes_entropy_figure
+from ..rundir import staged, write_json
+from ..scene.loader import load_scene
+
+DEFAULT_SIZES = (1024, 2304, 4096, 9216, 16384)
+
+
+def run_size_study(spec: str, sets, sizes, out_dir, engine: str = "lammps", integrator: str | None = None,
+                   frames: int = 40, progress: bool = True) -> dict:
+    sizes = sorted(set(int(n) for n in sizes))
+    if not sizes:
+        raise InputError("--n needs a list of particle numbers, e.g. --n 1024,4096,16384")
+    base = load_scene(spec, sets)
+    if "n" not in base.parameters:
+        raise InputError(f"scene {base.name} has no parameter n; the size study needs one")
+    if engine == "lammps" and integrator is None:
+        integrator = "verlet"
+    scenes = [load_scene(spec, [*sets, f"n={n}"], {"integrator": integrator}) for n in sizes]  # validate all first
+    rows, curves = [], {}
+    with staged(out_dir) as stage:
+        (stage / "runs").mkdir()
+        for n, scene in zip(sizes, scenes):
+            every = max(1, scene.run.steps // frames)
+            scene = dataclasses.replace(scene, outputs=dataclasses.replace(scene.outputs, dump_every=every))
+            run_dir = stage / "runs" / f"n{n}"
+            s = run_scene(scene, run_dir, engine, progress=progress)
+            part = energy_partition(run_dir)
+            h = scene.parameters.get("h", 3.0)
+            ent = entropy_series(run_dir, h)
+            t_s = s["observables"].get("sound_traversal_time") or scene.run.time
+            curves[n] = {"t_over_traversal": (ent["time"] / t_s).tolist(),
+                         **{k: (ent[k] - ent[k][0]).tolist() for k in ("particle", "cell", "total_ke")}}
+            rows.append({"n": n, "engine": engine, "integrator": scene.run.integrator, "dt": scene.run.dt,
+                         "steps": scene.run.steps, "time": scene.run.time, "sound_traversal_time": t_s,
+                         "wall_seconds": s["wall_seconds"], "atom_steps_per_second": n * scene.run.steps / s["wall_seconds"],
+                         "energy_max_abs_rel_error": s["energy"]["max_abs_rel_error"],
+                         "ke_per_particle_plateau": part["plateau"]["ke_per_particle"],
+                         "pe_per_particle_plateau": part["plateau"]["pe_per_particle"],
+                         "entropy_increase_final": {k: curves[n][k][-1] for k in ("particle", "cell", "total_ke")},
+                         "status": s["status"], "run_dir": f"runs/n{n}"})
+        study = {"study": "sizes", "scene": base.name, "engine": engine, "rows": rows, "curves": curves}
+        write_json(stage / "study.json", study)
+        sizes_entropy_figure(stage / "fig7.png", curves, title=f"{base.name}: entropy increase against time, "
+                                                             f"{engine}/{scenes[0].run.integrator}")
+    return study

@@ -69,3 +69,35 @@ def test_lammps_run_from_rk4_scene_says_it_uses_verlet(tmp_path):
     r = twoview("run", "chain", "--engine", "lammps", "--steps", "20", "-o", "l", cwd=tmp_path)
     assert r.returncode == 0 and "uses verlet" in r.stderr
     assert json.loads((tmp_path / "l" / "summary.json").read_text())["integrator"] == "verlet"
+
+
+def test_analysis_commands_on_a_small_free_expansion(tmp_path):
+    r = twoview("run", "free-expansion", "--engine", "lammps", "--set", "n=256", "--dump-every", "40", "-q",
+                "-o", "fe", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = twoview("fields", "fe", "--grid", "32", "--times", "0,8", "-o", "fields", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    import numpy as np
+
+    f = np.load(tmp_path / "fields" / "fields.npz")
+    assert f["rho"].shape == (2, 32, 32)
+    # Mass is conserved by the averaging: the grid integral of rho is N m (Lucy's weight is normalised).
+    cell = (16.0 / 32) ** 2
+    assert f["rho"][1].sum() * cell == pytest.approx(256.0, rel=1e-3)
+    assert (tmp_path / "fields" / "fig6.png").is_file()
+    r = twoview("entropy", "fe", "-o", "ent", cwd=tmp_path)
+    assert r.returncode == 0 and "particle" in r.stdout
+    r = twoview("partition", "fe", "-o", "part", cwd=tmp_path)
+    assert r.returncode == 0 and "K/N" in r.stdout
+    r = twoview("fields", "nothere", "-o", "x", cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_size_study_command(tmp_path):
+    r = twoview("study", "sizes", "free-expansion", "--n", "256,576", "-q", "-o", "sizes", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    s = json.loads((tmp_path / "sizes" / "study.json").read_text())
+    assert [row["n"] for row in s["rows"]] == [256, 576]
+    assert (tmp_path / "sizes" / "fig7.png").is_file()
+    r = twoview("study", "sizes", "free-expansion", "--n", "300", "-o", "bad", cwd=tmp_path)
+    assert r.returncode == 2 and "perfect square" in r.stderr

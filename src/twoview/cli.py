@@ -252,9 +252,11 @@ def cmd_run(args) -> int:
     scene = _load_for_lammps(args) if args.engine == "lammps" else load_scene(args.scene, args.sets, _overrides(args))
     s = run_scene(scene, args.out, args.engine, np_ranks=args.np, progress=not args.quiet)
     e = s["energy"]
+    fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
     print(f"{s['scene']} on {s['engine']}/{s['integrator']}: {s['steps_completed']} of {s['steps']} steps of "
-          f"dt = {s['dt']:g} in {s['wall_seconds']:.3g} s; energy error final {e['final_rel_error']:.3e}, "
-          f"max {e['max_abs_rel_error']:.3e}; status {s['status']} -> {args.out}")
+          f"dt = {s['dt']:g} in {fmt(s['wall_seconds'], '.3g')} s; energy error final "
+          f"{fmt(e['final_rel_error'], '.3e')}, max {fmt(e['max_abs_rel_error'], '.3e')}; status {s['status']} "
+          f"-> {args.out}")
     if s["status"] != "ok":
         print(f"twoview: {s['status']}: {s['message']}", file=sys.stderr)
         return 3

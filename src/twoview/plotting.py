@@ -166,3 +166,86 @@ def sizes_entropy_figure(path: Path, curves: dict, title: str = "") -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def stability_figure(path: Path, rows: list, trials: list, title: str = "") -> None:
+    """Energy error of every trial against dt, per pair; crosses: unstable; lines: measured and theory limits."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for k, row in enumerate(rows):
+        col = f"C{k}"
+        label = f"{row['engine']}/{row['integrator']}"
+        tr = sorted((t for t in trials if (t["engine"], t["integrator"]) == (row["engine"], row["integrator"])),
+                    key=lambda t: t["dt"])
+        ok = [t for t in tr if t["status"] == "ok"]
+        bad = [t for t in tr if t["status"] != "ok"]
+        ax.loglog([t["dt"] for t in ok], floor_log([t["max_abs_rel_error"] or 0 for t in ok]), "o", color=col,
+                  ms=4, label=f"{label}: stable to {row['max_stable_dt']:.5g}" if row["max_stable_dt"] else label)
+        ax.loglog([t["dt"] for t in bad], [1.0] * len(bad), "x", color=col, ms=5)
+        if row["theory_dt"]:
+            ax.axvline(row["theory_dt"], color=col, ls=":", lw=1)
+    ax.set_xlabel("dt")
+    ax.set_ylabel("max |E(t)-E(0)|/|E(0)| (x: unstable)")
+    ax.set_title((title + "\n" if title else "") + "dotted: linear-stability theory", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def table_study_figure(path: Path, rows: list, exact: dict, tolerance: float, title: str = "") -> None:
+    """Force error and cost per step against table points, one line per style and spacing."""
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(10.5, 4))
+    keys = sorted({(r["style"], r["spacing"]) for r in rows})
+    for k, (style, spacing) in enumerate(keys):
+        sel = sorted((r for r in rows if (r["style"], r["spacing"]) == (style, spacing)), key=lambda r: r["points"])
+        pts = [r["points"] for r in sel]
+        ax[0].loglog(pts, floor_log([r["force_max_rel_error"] for r in sel]), "o-", color=f"C{k}", ms=4,
+                     label=f"{style}, {spacing}: max")
+        ax[0].loglog(pts, floor_log([r["force_rms_rel_error"] for r in sel]), "o:", color=f"C{k}", ms=3,
+                     label=f"{style}, {spacing}: rms")
+        ax[1].semilogx(pts, [1e3 * r["seconds_per_step"] for r in sel], "o-", color=f"C{k}", ms=4,
+                       label=f"{style}, {spacing}")
+    ax[0].axhline(tolerance, color="k", ls="--", lw=0.8, label=f"tolerance {tolerance:g}")
+    ax[0].axhline(max(exact["force_max_rel_error"], 1e-18), color="gray", ls=":", lw=0.8, label="exact expression")
+    ax[1].axhline(1e3 * exact["seconds_per_step"], color="gray", ls=":", lw=0.8, label="exact expression")
+    ax[0].set_xlabel("table points")
+    ax[0].set_ylabel("|dF| / rms |F|")
+    ax[1].set_xlabel("table points")
+    ax[1].set_ylabel("ms per step")
+    ax[0].legend(fontsize=6)
+    ax[1].legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def pareto_figure(path: Path, rows: list, fronts: dict, crossovers: dict, title: str = "") -> None:
+    """Energy and trajectory error against force evaluations, per pair; the Pareto front joined in black."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    pairs = sorted({(r["engine"], r["integrator"]) for r in rows})
+    for ax, key, name in ((axes[0], "max_abs_rel_error", "energy error"),
+                          (axes[1], "trajectory_error", "trajectory error at the horizon")):
+        for k, (e, i) in enumerate(pairs):
+            sel = [r for r in rows if (r["engine"], r["integrator"]) == (e, i) and r.get(key) is not None]
+            ax.loglog([r["force_evaluations"] for r in sel], floor_log([r[key] for r in sel]), "o-", color=f"C{k}",
+                      ms=4, label=f"{e}/{i}")
+        front = fronts.get(key) or []
+        if front:
+            ax.loglog([r["force_evaluations"] for r in front], floor_log([r[key] for r in front]), "k--", lw=0.8,
+                      label="Pareto front")
+        cx = crossovers.get(key)
+        if cx:
+            ax.axhline(cx["error"], color="gray", ls=":", lw=0.8, label=f"RK4/Verlet crossover {cx['error']:.2g}")
+        ax.set_xlabel("force evaluations")
+        ax.set_ylabel(name)
+        ax.legend(fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -27,3 +27,20 @@ def harmonic_bond_fscalar(r, k: float, r0: float):
 def lammps_bond_coeff(k: float) -> float:
     """LAMMPS ``bond_coeff`` K for a spring of stiffness k (E = K (r - r0)^2)."""
     return 0.5 * k
+
+
+class HarmonicSpring:
+    """A harmonic bond as a scalar function of r, for tables: energy, force = -dphi/dr, fscalar = force/r."""
+
+    def __init__(self, k: float, r0: float):
+        self.k, self.r0 = k, r0
+
+    def energy(self, r):
+        return harmonic_bond_energy(r, self.k, self.r0)
+
+    def force(self, r):
+        return -self.k * (np.asarray(r, float) - self.r0)
+
+    def table_range(self) -> tuple[float, float]:
+        """Bond lengths a table must cover: 0.05 r0 to 3 r0."""
+        return 0.05 * self.r0, 3.0 * self.r0

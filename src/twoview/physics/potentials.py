@@ -62,9 +62,51 @@ class Lucy:
         return fs, energy
 
 
-POTENTIALS = {"lucy": Lucy}
+@dataclass(frozen=True)
+class Poly8:
+    """phi(r < sqrt 2) = (2 - r^2)^8 - 2 (2 - r^2)^4 (Hoover 2007, section V).
+
+    phi(0) = 224, minimum phi(1) = -1, and phi, phi' vanish at r = sqrt 2.
+    F/r = 16 u^7 - 16 u^3 with u = 2 - r^2, a polynomial in r^2 (so it
+    tabulates in r^2 almost exactly).
+    """
+
+    @property
+    def cutoff(self) -> float:
+        return float(np.sqrt(2.0))
+
+    def energy(self, r):
+        u = np.maximum(2.0 - np.asarray(r, float) ** 2, 0.0)
+        u4 = u**4
+        return u4 * u4 - 2.0 * u4
+
+    def fscalar(self, r):
+        u = np.maximum(2.0 - np.asarray(r, float) ** 2, 0.0)
+        u3 = u**3
+        return 16.0 * u3 * u**4 - 16.0 * u3
+
+    def force(self, r):
+        return self.fscalar(r) * np.asarray(r, float)
+
+    def lepton(self) -> str:
+        return "(2-r^2)^8-2*(2-r^2)^4"
+
+    def evaluate_rsq(self, r2: np.ndarray) -> tuple[np.ndarray, float]:
+        u = 2.0 - r2
+        np.maximum(u, 0.0, out=u)
+        u2 = u * u
+        u3 = u2 * u
+        u4 = u2 * u2
+        energy = float((u4 * u4 - 2.0 * u4).sum())
+        fs = u4 * u3
+        fs -= u3
+        fs *= 16.0
+        return fs, energy
 
 
-def make_potential(pair) -> Lucy:
+POTENTIALS = {"lucy": Lucy, "poly8": Poly8}
+
+
+def make_potential(pair):
     """The physics object for a scene's PairPotential."""
     return POTENTIALS[pair.name](**pair.param_dict)

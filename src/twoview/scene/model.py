@@ -83,6 +83,9 @@ class HarmonicBonds:
     k: float
     r0: float
     pairs: np.ndarray
+    representation: str = "exact"  # LAMMPS: "exact" (bond_style harmonic) or "table" (bond_style table)
+    table_points: int = 0
+    table_style: str = "linear"
     kind: str = field(default="harmonic_bonds", init=False)
 
 

@@ -13,9 +13,9 @@ from __future__ import annotations
 from types import ModuleType
 
 from ..errors import InputError
-from . import chain, free_expansion
+from . import chain, collision, free_expansion
 
-BUILDERS: dict[str, ModuleType] = {"chain": chain, "free-expansion": free_expansion}
+BUILDERS: dict[str, ModuleType] = {"chain": chain, "free-expansion": free_expansion, "collision": collision}
 
 
 def get_builder(name: str) -> ModuleType:

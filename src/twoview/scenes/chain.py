@@ -53,6 +53,17 @@ OBSERVABLES = {
 }
 
 
+STABILITY_STEPS = 5000
+
+
+def stability_theory(params: dict, integrator: str) -> float:
+    """Largest stable dt from linear stability: w_max dt <= 2 sqrt 2 (RK4) or < 2 (Verlet)."""
+    from ..physics.linear_theory import rk4_stability_limit, verlet_stability_limit
+
+    w_max = float(frequencies(params["n"], params["spring"], params["mass"])[excited_modes(params)].max())
+    return float((rk4_stability_limit() if integrator == "rk4" else verlet_stability_limit()) / w_max)
+
+
 def frequencies(n: int, spring: float, mass: float) -> np.ndarray:
     """w_q = 2 sqrt(k/m) |sin(pi q/n)|, q = 0..n-1."""
     return 2.0 * np.sqrt(spring / mass) * np.abs(np.sin(np.pi * np.arange(n) / n))

@@ -58,6 +58,15 @@ OBSERVABLES = {
 }
 
 
+STABILITY_STEPS = 400
+
+
+def suggested_horizon(params: dict) -> float:
+    """Horizon for trajectory errors: the Lucy fluid separates at a Lyapunov rate of about 0.3-0.35 per unit
+    time (measured by validate free-expansion), so by t = 10 a difference has grown only ~30-fold."""
+    return 10.0
+
+
 def geometry(params: dict) -> tuple[int, float, float]:
     """(lattice points per side m, lattice spacing a, box side L = 2 m a)."""
     m = math.isqrt(params["n"])

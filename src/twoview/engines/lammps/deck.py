@@ -15,9 +15,9 @@ import numpy as np
 
 from ... import __version__
 from ...errors import EngineUnavailable
-from ...physics.bonds import lammps_bond_coeff
+from ...physics.bonds import HarmonicSpring, lammps_bond_coeff
 from ...physics.potentials import make_potential
-from .tables import table_text
+from .tables import bond_table_text, table_text
 from ...safe_text import check_title
 
 SUPPORTED = {"harmonic_bonds", "pair"}
@@ -40,6 +40,7 @@ class Deck:
     thermo_every: int
     dump_every: int
     files: dict = field(default_factory=dict)
+    lepton: bool = False  # a pair potential is evaluated by pair_style lepton
 
     def final_output(self, step: int) -> list[str]:
         """Commands that add the row and frame of ``step`` when the regular output skipped it."""
@@ -53,6 +54,10 @@ class Deck:
     @property
     def after(self) -> list[str]:
         return self.final_output(self.steps)
+
+    def bare_setup(self) -> list[str]:
+        """The setup without per-step output (no thermo.csv, no dump): for timing and force measurements."""
+        return [ln for ln in self.setup if not ln.startswith(("fix twv_thermo", "dump", "thermo "))] + ["thermo 0"]
 
     @property
     def text(self) -> str:
@@ -166,13 +171,25 @@ def write_deck(scene) -> Deck:
     ]
     if scene.dimension == 1:
         setup.append("# One-dimensional scene on the x axis of a 2D box: all y = 0, and bond forces act along x only.")
+    files = {}
+    if len({b.representation for b in bonds}) > 1 or len({(b.table_style, b.table_points) for b in bonds}) > 1:
+        raise EngineUnavailable("the LAMMPS engine writes all bonds of a scene in one representation")
     for bt, b in enumerate(bonds, start=1):
+        if b.representation == "table":
+            if bt == 1:
+                setup.append(f"bond_style table {b.table_style} {b.table_points}")
+            fname = f"bond{bt}.table"
+            files[fname] = bond_table_text(HarmonicSpring(b.k, b.r0), "HARMONIC", b.table_points,
+                                           f"harmonic bond k={b.k} r0={b.r0}, written by twoview {__version__}")
+            setup.append(f"bond_coeff {bt} {fname} HARMONIC   # phi = (k/2)(r - r0)^2, k = {num(b.k)}, "
+                         f"{b.table_points}-point table")
+            continue
         if bt == 1:
             setup.append("bond_style harmonic")
         setup.append(f"bond_coeff {bt} {num(lammps_bond_coeff(b.k))} {num(b.r0)}"
                      f"   # phi = (k/2)(r - r0)^2 with k = {num(b.k)}; LAMMPS's K = k/2")
     pairs = [o for o in scene.interactions if o.kind == "pair"]
-    files, skin = {}, 0.3
+    skin = 0.3
     if len(pairs) > 1 or len({int(t) for t in scene.particles.types}) > 1 and pairs:
         raise EngineUnavailable("the LAMMPS engine writes one pair potential between particles of one type")
     for pair in pairs:
@@ -213,4 +230,5 @@ def write_deck(scene) -> Deck:
         f"thermo {max(1, steps // 10)}",
     ]
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
-                thermo_every=t_every, dump_every=d_every, files=files)
+                thermo_every=t_every, dump_every=d_every, files=files,
+                lepton=any(p.representation == "exact" for p in pairs))

@@ -5,24 +5,18 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import EngineError
-from ...monitor import check_energy, energy_scale
-from ...rundir import read_thermo, staged
+from ...rundir import staged
 from ..common import finish_run
 from .deck import write_deck
-from .execute import run_inprocess, run_mpiexec
+from .execute import _first_bad, run_inprocess, run_mpiexec
 from .loader import lammps_version
 from .tabulation import pair_force_error
 
 
 def scan_thermo(folder, dt: float) -> tuple[str, str]:
-    """Status from thermo.csv after a run that could not be watched (mpiexec)."""
-    th = read_thermo(folder)
-    e0, scale = th["etotal"][0], energy_scale(th["etotal"][0], th["ke"][0], th["pe"][0])
-    for step, e in zip(th["step"], th["etotal"]):
-        bad = check_energy(int(step), float(e), e0, scale, dt)
-        if bad:
-            return "unstable", bad
-    return "ok", ""
+    """Status from thermo.csv after a run that could not be watched (mpiexec, bare lmp)."""
+    bad = _first_bad(folder, dt)
+    return ("unstable", bad) if bad else ("ok", "")
 
 
 def potential_record(scene, ex) -> dict:

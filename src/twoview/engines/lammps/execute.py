@@ -20,8 +20,21 @@ from ...monitor import Progress, check_energy, energy_scale
 from .loader import executable, lammps_class
 
 
-# LAMMPS errors that mean the particles flew apart, not that the deck is wrong.
-BLOW_UP_SIGNS = ("Bond atoms", "Lost atoms", "Out of range atoms", "Non-numeric atom coords", "Too many neighbor")
+# LAMMPS errors that mean the particles flew apart (or came too close), not that the deck is wrong,
+# each with what to try.
+BLOW_UP_SIGNS = {
+    "Bond atoms": "try a smaller dt",
+    "Lost atoms": "try a smaller dt",
+    "Out of range atoms": "try a smaller dt",
+    "Non-numeric atom coords": "try a smaller dt",
+    "Too many neighbor": "try a smaller dt",
+    "Pair distance < table inner cutoff": "two particles came closer than the table's inner cutoff: use the exact "
+                                          "expression instead of a table (or a smaller dt if they should not meet)",
+    "Bond length < table inner cutoff": "a bond became shorter than its table covers: try a smaller dt",
+    "Bond length > table outer cutoff": "a bond became longer than its table covers: try a smaller dt",
+}
+LEPTON_HINT = ("LAMMPS's pair_style lepton divides the force by r, so two particles at exactly zero separation "
+               "give non-finite forces (the reference engine evaluates F/r directly); otherwise try a smaller dt")
 
 
 @dataclass
@@ -66,7 +79,9 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
                 scale = energy_scale(*e0)
             bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
             if bad:
-                status, message = "unstable", bad
+                status, message = "unstable", _first_bad(folder, float(deck.dt)) or bad
+                if "non-finite" in message and deck.lepton:
+                    message = message.split(": the integration")[0] + ": " + LEPTON_HINT
                 break
             if measure is not None and (runs == 1 or done == deck.steps):
                 tm = time.perf_counter()
@@ -77,17 +92,68 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
         lmp.commands_list(deck.final_output(done))
     except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
         msg = _lammps_message(err)
-        if not any(sign in msg for sign in BLOW_UP_SIGNS):
+        advice = next((a for sign, a in BLOW_UP_SIGNS.items() if sign in msg), None)
+        if advice is None:
             raise EngineError(f"LAMMPS: {msg}") from None
         status = "unstable"
-        message = (f"LAMMPS stopped during steps {done + 1}-{done + m}: {msg}; the integration is unstable, "
-                   f"try a smaller dt (now {float(deck.dt):g})")
+        message = (f"LAMMPS stopped between steps {done} and {done + m}: {msg.split(' (src/')[0]}; "
+                   f"{advice} (dt now {float(deck.dt):g})")
     finally:
         if lmp is not None:
             lmp.close()
         os.chdir(old)
     # Verlet: one force evaluation per step plus one in the setup of each run command.
     return Execution(status, message, done + runs, time.perf_counter() - t0 - t_measure, measured or None)
+
+
+def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
+    """Seconds per ``fix nve`` step, without output, over ``steps`` steps after the setup.
+
+    One rank: in-process, timing ``run steps pre no post no``.  Several ranks:
+    ``mpiexec -np ranks lmp`` on a bare deck, the loop time read from LAMMPS's log.
+    """
+    import re
+
+    deck.write(folder)
+    if ranks == 1:
+        old = os.getcwd()
+        os.chdir(folder)
+        lmp = None
+        try:
+            lmp = lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+            lmp.commands_list(deck.bare_setup() + ["run 0"])
+            t0 = time.perf_counter()
+            lmp.command(f"run {steps} pre no post no")
+            return (time.perf_counter() - t0) / steps
+        except Exception as err:
+            raise EngineError(f"LAMMPS: {_lammps_message(err)}") from None
+        finally:
+            if lmp is not None:
+                lmp.close()
+            os.chdir(old)
+    (folder / "bare.lmp").write_text("\n".join(deck.bare_setup() + [f"run {steps}"]) + "\n")
+    cmd = [executable("mpiexec"), "-np", str(ranks), executable("lmp"), "-in", "bare.lmp", "-log", "bare.log",
+           "-screen", "none", "-nocite"]
+    proc = subprocess.run(cmd, cwd=folder, capture_output=True, text=True, stdin=subprocess.DEVNULL)
+    log = (folder / "bare.log").read_text(errors="replace") if (folder / "bare.log").exists() else ""
+    m = re.search(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps", log)
+    if proc.returncode != 0 or m is None:
+        errors = [ln for ln in (log + proc.stdout + proc.stderr).splitlines() if "ERROR" in ln]
+        raise EngineError(f"LAMMPS under mpiexec -np {ranks} failed: {errors[0] if errors else 'no loop time in log'}")
+    return float(m[1]) / int(m[3])
+
+
+def _first_bad(folder: Path, dt: float) -> str | None:
+    """The message for the first row of thermo.csv that is non-finite or beyond the energy bound."""
+    from ...rundir import read_thermo
+
+    th = read_thermo(folder)
+    scale = energy_scale(th["etotal"][0], th["ke"][0], th["pe"][0])
+    for step, e in zip(th["step"], th["etotal"]):
+        bad = check_energy(int(step), float(e), float(th["etotal"][0]), scale, dt)
+        if bad:
+            return bad
+    return None
 
 
 def _first_energy(folder: Path) -> tuple[float, float, float]:

@@ -28,3 +28,13 @@ def table_text(potential, keyword: str, points: int, rlo: float, spacing: str, t
     head = [f"# {title}", keyword, f"N {points} {'RSQ' if spacing == 'rsq' else 'R'} {float(rlo)!r} {rhi!r}", ""]
     body = [f"{k + 1} {float(r[k])!r} {float(e[k])!r} {float(f[k])!r}" for k in range(points)]
     return "\n".join(head + body) + "\n"
+
+
+def bond_table_text(spring, keyword: str, points: int, title: str) -> str:
+    """A ``bond_style table`` file: ``N n EQ r0``, then ``i r E F`` equally spaced over spring.table_range()."""
+    lo, hi = spring.table_range()
+    r = np.linspace(lo, hi, points)
+    e, f = spring.energy(r), spring.force(r)
+    head = [f"# {title}", keyword, f"N {points} EQ {float(spring.r0)!r}", ""]
+    body = [f"{k + 1} {float(r[k])!r} {float(e[k])!r} {float(f[k])!r}" for k in range(points)]
+    return "\n".join(head + body) + "\n"

@@ -13,7 +13,9 @@ from ..reference.forces import ForceFunction
 
 
 def pair_force_error(lmp, scene, step: int) -> dict:
-    """max |F_lammps - F_exact| / rms |F_exact| and the relative energy error at the current step."""
+    """max |F_lammps - F_exact| / rms |F_exact| and the relative energy error at the current step.
+
+    Works for any interactions the reference engine evaluates (pairs, bonds)."""
     n, d = scene.particles.n, scene.dimension
     x = np.array(lmp.gather_atoms("x", 1, 3), dtype=float).reshape(n, 3)[:, :d]
     f_lmp = np.array(lmp.gather_atoms("f", 1, 3), dtype=float).reshape(n, 3)[:, :d]
@@ -29,3 +31,11 @@ def pair_force_error(lmp, scene, step: int) -> dict:
         "force_rms_rel_error": float(np.sqrt(np.mean(df * df)) / rms) if rms > 0 else None,
         "energy_rel_error": float((pe_lmp - pe_ex) / abs(pe_ex)) if pe_ex else None,
     }
+
+
+def set_positions(lmp, x3: np.ndarray) -> None:
+    """Scatter positions (N, 3) in id order into LAMMPS (needs atom_modify map array)."""
+    import ctypes
+
+    flat = np.ascontiguousarray(x3, dtype=float).ravel()
+    lmp.scatter_atoms("x", 1, 3, (ctypes.c_double * flat.size)(*flat))

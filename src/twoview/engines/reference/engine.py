@@ -23,6 +23,21 @@ def wrap(x: np.ndarray, lo, lengths, periodic) -> np.ndarray:
     return x
 
 
+def time_steps(scene, steps: int) -> tuple[float, float]:
+    """(seconds per step, seconds per force evaluation) of the scene's integrator, without output."""
+    force = ForceFunction(scene)
+    step_fn = STEPPERS[scene.run.integrator]
+    inv_m = (1.0 / scene.particles.masses)[:, None]
+    x, v = scene.particles.positions.copy(), scene.particles.velocities.copy()
+    f, _ = force(x)
+    evals0 = force.evaluations
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        x, v, f, _ = step_fn(x, v, f, scene.run.dt, inv_m, force)
+    wall = time.perf_counter() - t0
+    return wall / steps, wall / (force.evaluations - evals0)
+
+
 def run(scene, out_dir, progress: bool = True) -> dict:
     force = ForceFunction(scene)
     step_fn = STEPPERS[scene.run.integrator]

@@ -164,4 +164,4 @@ def test_quick_validation_passes(tmp_path):
     r = validate("free-expansion", tmp_path / "v", quick=True, progress=False)
     assert r["passed"], [c["name"] for c in r["checks"] if not c["passed"]]
     assert r["quick"] and r["lyapunov"]["exact"]["rate"] > 0
-    assert (tmp_path / "v" / "report.html").read_text().count("data:image/png;base64,") == 5
+    assert (tmp_path / "v" / "report.html").read_text().count("data:image/png;base64,") == 6

@@ -51,7 +51,7 @@ def test_validate_chain_passes_and_reports(tmp_path):
     assert set(saved) >= {"scene", "passed", "checks"}
     assert all(set(c) >= {"name", "value", "expected", "tolerance", "passed", "source"} for c in saved["checks"])
     html = (tmp_path / "v" / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 4
+    assert html.count("data:image/png;base64,") == 5
     assert r["slopes"]["reference/rk4"] == pytest.approx(5.0, abs=0.1)
 
 

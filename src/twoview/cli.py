@@ -140,7 +140,38 @@ def build_parser() -> Parser:
                         "study.json (rows and fitted slopes of log error vs log dt) and figures.")
     _scene_options(q, run_controls=False)
     q.add_argument("--dt", required=True, type=_float_list, metavar="LIST", help="comma-separated timesteps")
-    q.add_argument("--time", type=_positive_float, help="duration of every run (default: the scene's)")
+    q.add_argument("--time", type=_positive_float, help="horizon: duration of every run (default: the scene's "
+                   "suggested horizon for chaotic scenes, else its duration); a whole number of steps of every dt")
+    q.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    q = ssub.add_parser("stability", help="the largest stable dt of every engine/integrator pair, by bisection",
+                        description="Bracket and bisect the largest dt at which a run of a fixed number of steps "
+                        "stays stable (finite, energy within 100%% of its scale, no atoms lost), for reference/rk4, "
+                        "reference/verlet and lammps/verlet; the chain's limits from linear stability theory are "
+                        "reported beside the measured ones. study.json (rows: engine, integrator, max_stable_dt, "
+                        "theory_dt, runs) and stability.png.")
+    _scene_options(q, run_controls=False)
+    q.add_argument("--steps", type=_positive_int, help="steps per trial (default: the scene's, e.g. 5000 for chain)")
+    q.add_argument("--runs", type=_positive_int, default=24, help="at most this many trials per pair (default 24)")
+    q.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    q = ssub.add_parser("scaling", help="cost per step against N (both engines) and MPI ranks (LAMMPS)",
+                        description="Seconds per step without output against N for the reference engine and for "
+                        "LAMMPS on 1 and 2 MPI ranks, with the fitted exponent of cost ~ N^p: study.json, scaling.png.")
+    _scene_options(q, run_controls=False)
+    q.add_argument("--n", type=_int_list, required=True, metavar="LIST", help="particle numbers, e.g. 1024,4096,16384,65536")
+    q.add_argument("--steps", type=_positive_int, default=50, help="timed steps per measurement (default 50)")
+    q.add_argument("--ranks", type=_int_list, default=[1, 2], metavar="LIST", help="MPI ranks for LAMMPS (default 1,2)")
+    q.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    q = ssub.add_parser("table", help="tabulated potentials against the exact expression: error, cost, advice",
+                        description="LAMMPS's tabulated forces against the exact ones on the scene's lattice and a "
+                        "disordered configuration, for each number of points, linear/spline and r/rsq spacing; the "
+                        "cost per step; and the cheapest table within --tolerance: study.json, table.png.")
+    _scene_options(q, run_controls=False)
+    q.add_argument("--points", type=_int_list, default=[100, 1000, 10000, 100000], metavar="LIST")
+    q.add_argument("--tolerance", type=_positive_float, default=1e-6,
+                   help="largest accepted max |dF| / rms |F| (default 1e-6)")
     q.add_argument("-o", "--out", required=True, metavar="DIR")
 
     q = ssub.add_parser("sizes", help="the scene at several particle numbers: entropy curves (Fig. 7)",
@@ -283,16 +314,21 @@ def cmd_compare(args) -> int:
 
 
 def cmd_study(args) -> int:
-    if args.study == "sizes":
-        return cmd_sizes(args)
+    if args.study != "timestep":
+        return {"sizes": cmd_sizes, "stability": cmd_stability, "scaling": cmd_scaling, "table": cmd_table}[args.study](args)
     from .workflows.timestep_study import run_study
 
     s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet)
     for r in s["rows"]:
         print(f"{r['engine']:9s} {r['integrator']:6s} dt={r['dt']:<8g} max rel error {r['max_abs_rel_error']:.3e}  "
               f"{r['force_evaluations']:8d} force evals  {r['wall_seconds']:.3g} s  {r['status']}")
-    print("slopes of log error vs log dt: " + ", ".join(
+    print("slopes of log energy error vs log dt: " + ", ".join(
         f"{k} {v:.3f}" if v is not None else f"{k} n/a" for k, v in s["slopes"].items()))
+    cx = s["crossover"]["max_abs_rel_error"]
+    if cx:
+        print(f"RK4 is cheaper than Verlet (reference engine, force evaluations) below an energy error of {cx['error']:.2g}")
+    for line in s["advice"]:
+        print(line)
     print(f"-> {args.out}/study.json")
     return 0
 
@@ -321,6 +357,39 @@ def _scene_h(run_dir, given):
         return float(tomllib.loads((Path(run_dir) / "scene.toml").read_text())["parameters"]["h"])
     except (OSError, KeyError, ValueError, tomllib.TOMLDecodeError):
         return 3.0
+
+
+def cmd_stability(args) -> int:
+    from .workflows.stability_study import run_stability_study
+
+    s = run_stability_study(args.scene, args.sets, args.out, steps=args.steps, max_runs=args.runs,
+                            progress=not args.quiet)
+    for r in s["rows"]:
+        theory = f", theory {r['theory_dt']:.6g}" if r["theory_dt"] else ""
+        print(f"{r['engine']}/{r['integrator']}: largest stable dt {r['max_stable_dt']}, first unstable "
+              f"{r['first_unstable_dt']}{theory} ({r['runs']} runs)")
+    print(f"-> {args.out}/study.json")
+    return 0
+
+
+def cmd_scaling(args) -> int:
+    from .workflows.scaling_study import run_scaling_study
+
+    s = run_scaling_study(args.scene, args.sets, args.n, args.out, steps=args.steps, ranks=tuple(args.ranks),
+                          progress=not args.quiet)
+    print("fitted exponents of cost ~ N^p: " + ", ".join(f"{k} {v:.3f}" for k, v in s["exponents"].items() if v))
+    print(f"-> {args.out}/study.json")
+    return 0
+
+
+def cmd_table(args) -> int:
+    from .workflows.table_study import run_table_study
+
+    s = run_table_study(args.scene, args.sets, args.out, points=tuple(args.points), tolerance=args.tolerance,
+                        progress=not args.quiet)
+    print(s["advice"])
+    print(f"-> {args.out}/study.json")
+    return 0
 
 
 def cmd_sizes(args) -> int:

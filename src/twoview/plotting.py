@@ -223,13 +223,15 @@ def table_study_figure(path: Path, rows: list, exact: dict, tolerance: float, ti
     plt.close(fig)
 
 
-def pareto_figure(path: Path, rows: list, fronts: dict, crossovers: dict, title: str = "") -> None:
-    """Energy and trajectory error against force evaluations, per pair; the Pareto front joined in black."""
+PARETO_KEYS = (("max_abs_rel_error", "energy error"), ("trajectory_error", "trajectory error at the horizon"))
+
+
+def pareto_figure(path: Path, rows: list, fronts: dict, crossovers: dict, title: str = "", keys=PARETO_KEYS) -> None:
+    """Error against force evaluations, per pair and error measure; the Pareto front joined in black."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = plt.subplots(1, len(keys), figsize=(5.5 * len(keys), 4.2), squeeze=False)
     pairs = sorted({(r["engine"], r["integrator"]) for r in rows})
-    for ax, key, name in ((axes[0], "max_abs_rel_error", "energy error"),
-                          (axes[1], "trajectory_error", "trajectory error at the horizon")):
+    for ax, (key, name) in zip(axes[0], keys):
         for k, (e, i) in enumerate(pairs):
             sel = [r for r in rows if (r["engine"], r["integrator"]) == (e, i) and r.get(key) is not None]
             ax.loglog([r["force_evaluations"] for r in sel], floor_log([r[key] for r in sel]), "o-", color=f"C{k}",

@@ -13,7 +13,8 @@ def _fmt(v) -> str:
     return html.escape(str(v))
 
 
-def render_html(record: dict, figures: list[tuple[str, Path]], notes: list[str], title: str) -> str:
+def render_html(record: dict, figures: list[tuple[str, Path]], notes: list[str], title: str,
+                advice: list[str] | None = None) -> str:
     e = html.escape
     verdict = "PASSED" if record["passed"] else f"FAILED ({record['n_failed']} of {record['n_checks']} checks)"
     rows = []
@@ -29,6 +30,8 @@ def render_html(record: dict, figures: list[tuple[str, Path]], notes: list[str],
         figs.append(f"<figure><img src='data:image/png;base64,{data}' alt='{e(caption)}'>"
                     f"<figcaption>{e(caption)}</figcaption></figure>")
     info = "".join(f"<li>{e(n)}</li>" for n in notes)
+    advice_html = ("<h2>Speed and accuracy: advice from these runs</h2><ul>"
+                   + "".join(f"<li>{e(a)}</li>" for a in advice) + "</ul>") if advice else ""
     versions = ", ".join(f"{e(k)} {e(str(v))}" for k, v in record.get("versions", {}).items())
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(title)}</title>
@@ -48,6 +51,7 @@ figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }} figcaption {{ font-size
 <table><tr><th>check</th><th>value</th><th>expected</th><th>tolerance</th><th>passed</th><th>source</th></tr>
 {''.join(rows)}</table>
 <h2>Notes</h2><ul>{info}</ul>
+{advice_html}
 <h2>Figures</h2>
 {''.join(figs)}
 </body></html>

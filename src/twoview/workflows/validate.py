@@ -50,6 +50,6 @@ def validate(spec: str, out_dir, sets=(), progress: bool = True, quick: bool = F
         record = report_record(scene.name, checks, versions=versions(lammps_version()), quick=quick, **extra)
         write_json(stage / "report.json", record)
         html = render_html(record, [(cap, stage / "figures" / name) for cap, name in figures], notes,
-                           title=f"twoview validation: {scene.title}")
+                           title=f"twoview validation: {scene.title}", advice=extra.get("advice"))
         (stage / "report.html").write_text(html)
     return record

@@ -17,13 +17,13 @@ import numpy as np
 from ..compare import compare_runs
 from ..engines import run_scene
 from ..physics.linear_theory import rk4_energy_ratio, verlet_shadow_energy
-from ..plotting import comparison_figure, error_vs_time_figure, loglog_fit_figure
+from ..plotting import comparison_figure, error_vs_time_figure, loglog_fit_figure, pareto_figure
 from ..rundir import read_thermo
 from ..scene.loader import load_scene
 from ..scenes import chain
 from ..trajio import iter_frames
 from ..verdicts import Check
-from .timestep_study import fit_slope
+from .timestep_study import advice, crossover, fit_slope, pareto_front
 
 EPS = float(np.finfo(float).eps)  # 2.2e-16
 
@@ -156,11 +156,21 @@ def run_checks(stage, spec, sets, case, progress):
                       title="Energy error against dt (RK4: final error; Verlet: max error)")
     comparison_figure(fig / "step_for_step.png", series,
                       (f"reference/verlet dt={dt_s:g}", f"lammps/verlet dt={dt_s:g}"))
+    # Speed and accuracy: the trade measured by these very runs.
+    rows = [{"engine": e, "integrator": i, "dt": dt, "steps": r[2]["steps"], "time": r[2]["time"],
+             "max_abs_rel_error": r[2]["energy"]["max_abs_rel_error"], "wall_seconds": r[2]["wall_seconds"],
+             "force_evaluations": r[2]["force_evaluations"], "status": r[2]["status"]}
+            for (e, i, dt), r in runs.items()]
+    key = (("max_abs_rel_error", "energy error"),)
+    pareto_figure(fig / "speed_accuracy.png", rows, {"max_abs_rel_error": [rows[k] for k in pareto_front(rows, "max_abs_rel_error")]},
+                  {"max_abs_rel_error": crossover(rows, "max_abs_rel_error")}, keys=key,
+                  title="Energy error against cost: every run of this validation")
     figures = [
         ("Fig. 4 analogue: |E(t)-E(0)|/E(0) for RK4 at six timesteps, with the exact prediction", "fig4_rk4_energy_error.png"),
         ("Velocity Verlet on both engines: bounded, second-order energy error", "verlet_energy_error.png"),
         ("Slopes: RK4 fifth order, Verlet second order", "slopes.png"),
         (f"Step-for-step difference of reference Verlet and LAMMPS fix nve at dt = {dt_s:g}", "step_for_step.png"),
+        ("Speed against accuracy: energy error against force evaluations, Pareto front dashed", "speed_accuracy.png"),
     ]
     e001 = runs[("reference", "rk4", dts[0])][2]["energy"]
     notes.append(f"Run length t = {time:g} for every dt (a whole number of steps for each of the six Fig. 4 "
@@ -171,7 +181,11 @@ def run_checks(stage, spec, sets, case, progress):
                  "prediction is within rounding of it). The paper does not state the time span of Fig. 4; the error "
                  "grows linearly in t, so a shorter span gives a proportionally smaller error.")
     notes.append("The LAMMPS engine integrates with fix nve (velocity Verlet) only; RK4 runs on the reference engine.")
-    extra = {"slopes": {k: (v[0] if v else None) for k, v in slopes.items()},
+    cx = crossover(rows, "max_abs_rel_error")
+    extra = {"advice": advice(rows, "max_abs_rel_error", "energy error") + (
+        [f"RK4 needs fewer force evaluations than Verlet for energy errors below {cx['error']:.2g} "
+         f"(about {cx['force_evaluations']:.0f} evaluations over t = {time:g})"] if cx else []),
+             "slopes": {k: (v[0] if v else None) for k, v in slopes.items()},
              "step_for_step": {k: rec[k] for k in ("max_position_difference", "max_velocity_difference",
                                                    "max_energy_difference", "n_frames_compared")}}
     return checks, figures, notes, extra

@@ -19,10 +19,12 @@ from ..analysis.partition import energy_partition
 from ..compare import compare_runs
 from ..engines import run_scene
 from ..physics.lucy_fluid import mean_field_partition, rpa_partition
-from ..plotting import comparison_figure, divergence_figure, entropy_compare_figure, partition_compare_figure
+from ..plotting import (comparison_figure, divergence_figure, entropy_compare_figure, pareto_figure,
+                        partition_compare_figure)
 from ..scene.loader import load_scene
 from ..verdicts import Check
 from .analysis import fields_workflow
+from .timestep_study import advice, pareto_front
 
 
 def _run(stage, spec, sets, tag, engine, integrator, extra_sets=(), dt=None, steps=None, dump_every=None,
@@ -129,6 +131,14 @@ def run_checks(stage, spec, sets, case, progress):
     comparison_figure(fig / "step_for_step.png", ser_s, ("reference/verlet", f"lammps/verlet exact, first {k} steps"))
     fields = fields_workflow(runs["lammps-exact"][1], stage / "fields-lammps-exact", h=p["h"])
     (fig / "fig6.png").write_bytes((stage / "fields-lammps-exact" / "fig6.png").read_bytes())
+    rows = [{"engine": r[2]["engine"], "integrator": r[2]["integrator"] + (" (table)" if "table" in name else ""),
+             "dt": r[2]["dt"], "steps": r[2]["steps"], "time": r[2]["time"],
+             "max_abs_rel_error": r[2]["energy"]["max_abs_rel_error"], "wall_seconds": r[2]["wall_seconds"],
+             "force_evaluations": r[2]["force_evaluations"], "status": r[2]["status"]} for name, r in runs.items()]
+    pareto_figure(fig / "speed_accuracy.png", rows,
+                  {"max_abs_rel_error": [rows[i] for i in pareto_front(rows, "max_abs_rel_error")]}, {},
+                  keys=(("max_abs_rel_error", "energy error"),), title="Energy error against cost: the runs of "
+                                                                      "this validation")
     figures = [
         ("Energy partition K/N and Phi/N against time, all runs; dashed: RPA, dotted: mean field", "partition.png"),
         ("Entropy S/N - S(0)/N against time (Fig. 7 analogue): particle-based, cell-based, total-KE variant",
@@ -137,6 +147,7 @@ def run_checks(stage, spec, sets, case, progress):
          "kinetic energy (bottom), over two sound-traversal times", "fig6.png"),
         ("Growth of the reference/LAMMPS difference: exact potential and table (Lyapunov instability)", "divergence.png"),
         (f"Step for step over the first {k} steps, exact potential", "step_for_step.png"),
+        ("Speed against accuracy: energy error against force evaluations", "speed_accuracy.png"),
     ]
     tab = summ["lammps-table"].get("potential", {}).get("force_error")
     tab0 = tab[0] if isinstance(tab, list) else {}
@@ -162,7 +173,10 @@ def run_checks(stage, spec, sets, case, progress):
         f"{summ['reference-verlet']['wall_seconds']:.1f} s, LAMMPS exact {summ['lammps-exact']['wall_seconds']:.1f} s, "
         f"LAMMPS table {summ['lammps-table']['wall_seconds']:.1f} s.",
     ]
-    extra = {"lyapunov": {"exact": fit, "table": fit_tab}, "rpa": rpa, "mean_field": mf,
+    extra = {"advice": advice(rows, "max_abs_rel_error", "energy error") + [
+        "RK4's observed order on this fluid is below 4 (Lucy's force has a discontinuous second derivative at "
+        "r = h): run `twoview study timestep free-expansion` for the full trade and its RK4/Verlet crossover"],
+             "lyapunov": {"exact": fit, "table": fit_tab}, "rpa": rpa, "mean_field": mf,
              "plateau": {name: part["plateau"] for name, part in parts.items()},
              "step_for_step": {"exact": rec_s["max_position_difference"], "table": rec_t["max_position_difference"]},
              "fields": fields.get("times_used") if isinstance(fields, dict) else None}

@@ -2,7 +2,7 @@
 
 Runs (all from the same initial state, same ids): reference RK4, reference
 Verlet, LAMMPS Verlet with the exact (lepton) and the tabulated potential at
-the scene's dt, LAMMPS Verlet at 2 dt (order), and short runs dumped every
+the scene's dt, LAMMPS Verlet at dt/2 (order), and short runs dumped every
 step for the step-for-step comparison.  Fields, entropy and the energy
 partition are computed from the run directories alone.
 """
@@ -48,8 +48,8 @@ def run_checks(stage, spec, sets, case, progress):
                              progress=progress),
         "lammps-table": _run(stage, spec, sets, "lammps-table", "lammps", "verlet", ["potential=table"],
                              progress=progress),
-        "lammps-exact-2dt": _run(stage, spec, sets, "lammps-exact-2dt", "lammps", "verlet", ["potential=exact"],
-                                 dt=2 * dt, progress=progress),
+        "lammps-exact-half-dt": _run(stage, spec, sets, "lammps-exact-half-dt", "lammps", "verlet",
+                                     ["potential=exact"], dt=dt / 2, progress=progress),
     }
     k = int(case["step_for_step_steps"])
     short = {name: _run(stage, spec, sets, f"short-{name}", eng, "verlet", [f"potential={rep}"], steps=k,
@@ -65,8 +65,8 @@ def run_checks(stage, spec, sets, case, progress):
                             c["expected"], c["tolerance"], c["source"]))
 
     c = cfg["verlet_order"]
-    e1, e2 = summ["lammps-exact"]["energy"]["max_abs_rel_error"], summ["lammps-exact-2dt"]["energy"]["max_abs_rel_error"]
-    checks.append(Check("verlet_energy_order[lammps, dt and 2 dt]", float(np.log2(e2 / e1)), c["expected"],
+    e1, e2 = summ["lammps-exact-half-dt"]["energy"]["max_abs_rel_error"], summ["lammps-exact"]["energy"]["max_abs_rel_error"]
+    checks.append(Check("verlet_energy_order[lammps, dt/2 and dt]", float(np.log2(e2 / e1)), c["expected"],
                         c["tolerance"], c["source"]))
     c = cfg["rk4_vs_verlet"]
     ratio = summ["reference-rk4"]["energy"]["max_abs_rel_error"] / summ["reference-verlet"]["energy"]["max_abs_rel_error"]
@@ -77,7 +77,7 @@ def run_checks(stage, spec, sets, case, progress):
     rho_final = p["rho0"] / 4.0
     rpa = rpa_partition(rho_final, p["energy_per_particle"], p["h"])
     mf = mean_field_partition(rho_final, p["energy_per_particle"])
-    parts = {name: energy_partition(r[1]) for name, r in runs.items() if name != "lammps-exact-2dt"}
+    parts = {name: energy_partition(r[1]) for name, r in runs.items() if name != "lammps-exact-half-dt"}
     c = cfg["plateau"]
     for name, part in parts.items():
         for key in ("ke_per_particle", "pe_per_particle"):

@@ -50,11 +50,12 @@ def frame_differences(path_a: Path, dt_a: float, path_b: Path, dt_b: float):
         yield fa.step * dt_a, dx, dv
 
 
-def compare_runs(dir_a, dir_b) -> tuple[dict, dict]:
-    """Return (comparison record, series) for two run directories of the same scene."""
+def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
+    """Return (comparison record, series) for two run directories of the same scene (or, with
+    ``same_scene=False``, of two scenes with the same particles, e.g. SPAM against its MD isomorph)."""
     dir_a, dir_b = Path(dir_a), Path(dir_b)
     sa, sb = read_summary(dir_a), read_summary(dir_b)
-    if sa["scene"] != sb["scene"] or sa["n_particles"] != sb["n_particles"]:
+    if (same_scene and sa["scene"] != sb["scene"]) or sa["n_particles"] != sb["n_particles"]:
         raise InputError(f"the runs are of different scenes: {sa['scene']} ({sa['n_particles']} particles) "
                          f"and {sb['scene']} ({sb['n_particles']} particles)")
     ta, tb = read_thermo(dir_a), read_thermo(dir_b)

@@ -52,16 +52,18 @@ def _pad3(a: np.ndarray) -> np.ndarray:
     return np.hstack([a, np.zeros((a.shape[0], 3 - a.shape[1]))]) if a.shape[1] < 3 else a
 
 
-def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v) -> None:
-    """Append one frame.  ``x`` and ``v`` are (N, d) with d <= 3 (missing axes written as 0)."""
+def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v, extra: dict | None = None) -> None:
+    """Append one frame.  ``x`` and ``v`` are (N, d) with d <= 3 (missing axes written as 0);
+    ``extra``: further per-particle columns by name (e.g. rho, e of smooth particles)."""
     flags = " ".join("pp" if p else "ff" for p in periodic)
     x3, v3 = _pad3(x), _pad3(v)
+    extra = extra or {}
     head = [f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{len(ids)}\nITEM: BOX BOUNDS {flags}\n"]
     head += [f"{float(lo[k]):.16e} {float(hi[k]):.16e}\n" for k in range(3)]
-    head.append("ITEM: ATOMS " + " ".join(COLUMNS) + "\n")
+    head.append("ITEM: ATOMS " + " ".join([*COLUMNS, *extra]) + "\n")
     fh.write("".join(head))
-    rows = np.column_stack([x3, v3])
-    fmt = "%d %d " + " ".join(["%.17g"] * 6)
+    rows = np.column_stack([x3, v3, *[np.asarray(a, float) for a in extra.values()]])
+    fmt = "%d %d " + " ".join(["%.17g"] * (6 + len(extra)))
     body = "\n".join(fmt % (int(i), int(t), *r) for i, t, r in zip(ids, types, rows.tolist()))
     fh.write(body + "\n")
 

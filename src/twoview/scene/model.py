@@ -60,16 +60,20 @@ class Particles:
     masses: np.ndarray
     types: np.ndarray
     ids: np.ndarray
+    density: np.ndarray | None = None  # smooth particles: rho (N,)
+    energy: np.ndarray | None = None  # smooth particles: internal energy per unit mass e (N,)
 
     @classmethod
-    def create(cls, positions, velocities, masses, types=None) -> "Particles":
+    def create(cls, positions, velocities, masses, types=None, density=None, energy=None) -> "Particles":
         x = np.atleast_2d(np.asarray(positions, float))
         n = x.shape[0]
         v = np.asarray(velocities, float).reshape(x.shape)
         m = np.broadcast_to(np.asarray(masses, float), (n,))
         t = np.ones(n, int) if types is None else np.asarray(types, int).reshape(n)
+        opt = [None if a is None else _frozen(np.broadcast_to(np.asarray(a, float), (n,)), float)
+               for a in (density, energy)]
         return cls(_frozen(x, float), _frozen(v, float), _frozen(m, float), _frozen(t, int),
-                   _frozen(np.arange(1, n + 1), int))
+                   _frozen(np.arange(1, n + 1), int), *opt)
 
     @property
     def n(self) -> int:
@@ -111,6 +115,35 @@ class PairPotential:
     @property
     def param_dict(self) -> dict:
         return dict(self.params)
+
+
+@dataclass(frozen=True)
+class SmoothParticles:
+    """Smooth Particle Applied Mechanics (paper section IV): the particles are a continuum.
+
+    ``kernel`` lucy|quartic with range ``h``; ``eos`` hoover-ideal (P = rho^2/2),
+    cubic (rho^3 - rho^2), ideal-gas (0.4 rho e, LAMMPS's gamma = 1.4) or tait
+    (``eos_params`` c0, rho0); ``density`` summation|continuity (summation uses
+    ``density_kernel``); ``viscosity`` Monaghan's alpha; ``conductivity`` the
+    diffusivity D of LAMMPS's sph/heatconduction; ``xsph`` the coefficient of
+    Monaghan's trick with an ``xsph_mean`` arithmetic|geometric pair density.
+    """
+
+    kernel: str
+    h: float
+    eos: str
+    density: str
+    eos_params: tuple = ()
+    density_kernel: str = "lucy"
+    viscosity: float = 0.0
+    conductivity: float = 0.0
+    xsph: float = 0.0
+    xsph_mean: str = "arithmetic"
+    kind: str = field(default="spam", init=False)
+
+    @property
+    def eos_dict(self) -> dict:
+        return dict(self.eos_params)
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,9 @@ class Deck:
     dump_every: int
     files: dict = field(default_factory=dict)
     lepton: bool = False  # a pair potential is evaluated by pair_style lepton
+    dump_columns: str = DUMP_COLUMNS
+    dump_names: str = ""  # dump_modify colname pairs for computed columns
+    single_run: bool = False  # must run as one `run N` (fix sph resets its velocity estimate at each run)
 
     def final_output(self, step: int) -> list[str]:
         """Commands that add the row and frame of ``step`` when the regular output skipped it."""
@@ -48,7 +51,8 @@ class Deck:
         if step % self.thermo_every:
             out.append(f"print {thermo_print_text()} append thermo.csv screen no")
         if step % self.dump_every:
-            out.append(f"write_dump all custom traj.dump {DUMP_COLUMNS} modify sort id format float %.17g append yes")
+            out.append(f"write_dump all custom traj.dump {self.dump_columns} modify sort id format float %.17g "
+                       f"{self.dump_names}append yes")
         return out
 
     @property
@@ -144,6 +148,19 @@ def _max_bond_length(scene) -> float:
     return best
 
 
+def output_commands(t_every: int, d_every: int, steps: int, columns: str = DUMP_COLUMNS, names: str = "") -> list[str]:
+    """thermo.csv (fix print, full precision), traj.dump and the log's thermo, common to every deck."""
+    return [
+        f"fix twv_thermo all print {t_every} {thermo_print_text()} file thermo.csv screen no "
+        '"title" "step,time,ke,pe,etotal"',
+        f"dump twv_traj all custom {d_every} traj.dump {columns}",
+        f"dump_modify twv_traj sort id format float %.17g {names}".rstrip(),
+        "thermo_style custom step time ke pe etotal",
+        "thermo_modify norm no",
+        f"thermo {max(1, steps // 10)}",
+    ]
+
+
 def thermo_print_text() -> str:
     # etotal is summed inside $(): a v_ variable would pass through a 15-digit string.
     return '"$(step),$(time:%.17g),$(c_twv_ke:%.17g),$(c_twv_pe:%.17g),$(c_twv_ke+c_twv_pe:%.17g)"'
@@ -151,6 +168,10 @@ def thermo_print_text() -> str:
 
 def write_deck(scene) -> Deck:
     """Build the deck for ``scene``, or raise EngineUnavailable naming what LAMMPS cannot do."""
+    if "spam" in scene.kinds():
+        from .sph_deck import write_sph_deck
+
+        return write_sph_deck(scene)
     check_supported(scene)
     title = check_title(scene.title)
     lo, hi, per = scene.box.embedded()
@@ -221,14 +242,8 @@ def write_deck(scene) -> Deck:
     setup += [
         "compute twv_ke all ke",
         "compute twv_pe all pe",
-        f"fix twv_thermo all print {t_every} {thermo_print_text()} file thermo.csv screen no "
-        '"title" "step,time,ke,pe,etotal"',
-        f"dump twv_traj all custom {d_every} traj.dump {DUMP_COLUMNS}",
-        "dump_modify twv_traj sort id format float %.17g",
-        "thermo_style custom step time ke pe etotal",
-        "thermo_modify norm no",
-        f"thermo {max(1, steps // 10)}",
     ]
+    setup += output_commands(t_every, d_every, steps)
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
                 thermo_every=t_every, dump_every=d_every, files=files,
                 lepton=any(p.representation == "exact" for p in pairs))

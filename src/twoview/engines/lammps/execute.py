@@ -64,7 +64,7 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
     try:
         lmp = lmp_cls(cmdargs=["-log", "log.lammps", "-screen", "none", "-nocite"])
         lmp.commands_list(deck.setup)
-        chunk = max(1, math.ceil(deck.steps / chunks))
+        chunk = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
         bar = Progress(label, deck.steps, progress)
         e0 = scale = None
         while done < deck.steps:

@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 
+from ...errors import EngineUnavailable, InputError
 from ...monitor import Progress, check_energy, energy_scale
 from ...rundir import format_thermo_row, staged
 from ...trajio import write_frame
@@ -39,6 +40,8 @@ def time_steps(scene, steps: int) -> tuple[float, float]:
 
 
 def run(scene, out_dir, progress: bool = True) -> dict:
+    if any(o.kind == "spam" for o in scene.interactions):
+        return run_spam(scene, out_dir, progress)
     force = ForceFunction(scene)
     step_fn = STEPPERS[scene.run.integrator]
     p = scene.particles
@@ -84,4 +87,76 @@ def run(scene, out_dir, progress: bool = True) -> dict:
         wall = time.perf_counter() - t0
         summary = finish_run(scene, stage, engine="reference", wall_seconds=wall,
                              force_evaluations=force.evaluations, status=status, message=message)
+    return summary
+
+
+def run_spam(scene, out_dir, progress: bool = True) -> dict:
+    """Smooth particles: state {x, v, rho, e}; thermo's pe column is the internal energy sum m e."""
+    from .spam import SpamRates, SpamStateError, rk4_step, sph_verlet_step
+
+    sph = next(o for o in scene.interactions if o.kind == "spam")
+    others = [o.kind for o in (*scene.interactions, *scene.fields, *scene.walls) if o.kind != "spam"]
+    if others:
+        raise EngineUnavailable(f"the reference engine does not combine smooth particles with: {', '.join(others)}")
+    p = scene.particles
+    if p.energy is None or (sph.density == "continuity" and p.density is None):
+        raise InputError("smooth particles need an initial internal energy (and density, for the continuity equation)")
+    if sph.xsph and scene.run.integrator != "rk4":
+        raise InputError("Monaghan's trick (xsph) moves particles with a smoothed velocity: use integrator rk4")
+    rates = SpamRates(sph, scene.box, p.masses)
+    continuity = sph.density == "continuity"
+    dt, steps = scene.run.dt, scene.run.steps
+    t_every, d_every = scene.outputs.thermo_every, scene.outputs.dump_every
+    lo3, hi3, per3 = scene.box.embedded()
+    lo, lengths, periodic = np.asarray(scene.box.lo), scene.box.lengths, scene.box.periodic
+    m = p.masses
+    with staged(out_dir) as stage:
+        t0 = time.perf_counter()
+        x, v, e = p.positions.copy(), p.velocities.copy(), p.energy.copy()
+        rho = p.density.copy() if continuity else rates.summation_density(x)
+        status, message = "ok", ""
+        bar = Progress(f"reference/{scene.run.integrator} {scene.name} (SPAM)", steps, progress)
+        with open(stage / "thermo.csv", "w") as th, open(stage / "traj.dump", "w") as dump:
+            th.write("step,time,ke,pe,etotal\n")
+
+            def emit(step, force_out=False):
+                ke, internal = kinetic_energy(v, m), float(np.sum(m * e))
+                if step % t_every == 0 or step == steps or force_out:
+                    th.write(format_thermo_row(step, step * dt, ke, internal))
+                if step % d_every == 0 or step == steps or force_out:
+                    write_frame(dump, step, lo3, hi3, per3, p.ids, p.types, wrap(x, lo, lengths, periodic), v,
+                                {"rho": rho, "e": e})
+                return ke + internal
+
+            step = 0
+            try:
+                r = rates(x, v, rho, e)
+                rho = r.rho
+                e0 = emit(0)
+                scale = max(abs(e0), 1e-300)
+                for step in range(1, steps + 1):
+                    if scene.run.integrator == "rk4":
+                        x, v, rho, e = rk4_step(x, v, rho, e, dt, rates, continuity)
+                        if not continuity:
+                            rho = rates.summation_density(x)
+                    else:
+                        x, v, rho, e, r = sph_verlet_step(x, v, rho, e, r, dt, rates, continuity)
+                    etot = kinetic_energy(v, m) + float(np.sum(m * e))
+                    bad = check_energy(step, etot, e0, scale, dt)
+                    if bad:
+                        status, message = "unstable", bad
+                        emit(step, force_out=True)
+                        break
+                    emit(step)
+                    if step % 16 == 0:
+                        bar.update(step)
+            except SpamStateError as err:
+                status, message = "unstable", f"at step {step}: {err}; try a smaller dt or more particles"
+                emit(step, force_out=True)
+            bar.update(steps if status == "ok" else step)
+            bar.done()
+        wall = time.perf_counter() - t0
+        summary = finish_run(scene, stage, engine="reference", wall_seconds=wall,
+                             force_evaluations=rates.evaluations, status=status, message=message,
+                             extra={"energy_note": "pe is the internal energy sum m e (smooth particles)"})
     return summary

@@ -1,0 +1,31 @@
+"""Interpenetration of two labelled sets of particles (Fig. 8: first and third quadrants against the rest).
+
+On a grid of square cells about h wide, each cell holds mass M_c of which a
+fraction f_c carries label 2.  The measure is the mass-weighted mixing entropy
+
+    I = sum_c M_c H(f_c) / sum_c M_c / ln 2,   H(f) = -f ln f - (1 - f) ln(1 - f),
+
+0 when every cell holds one label and 1 when every cell holds both equally.
+It starts above 0 only through cells on the quadrant boundaries.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses=None) -> float:
+    x = np.asarray(x, float)
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    m = np.ones(len(x)) if masses is None else np.asarray(masses, float)
+    cells = np.maximum(1, np.round((hi - lo) / h).astype(int))
+    idx = np.floor((np.mod(x - lo, hi - lo)) / (hi - lo) * cells).astype(int)
+    idx = np.minimum(idx, cells - 1)
+    flat = idx[:, 0] * cells[1] + idx[:, 1]
+    total = np.bincount(flat, m, cells.prod())
+    two = np.bincount(flat, m * (np.asarray(labels) == 2), cells.prod())
+    occ = total > 0
+    f = two[occ] / total[occ]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hmix = -(np.where(f > 0, f * np.log(f), 0.0) + np.where(f < 1, (1 - f) * np.log(1 - f), 0.0))
+    return float(np.sum(total[occ] * hmix) / np.sum(total[occ]) / np.log(2.0))

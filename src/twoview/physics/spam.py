@@ -1,0 +1,94 @@
+"""Smooth Particle Applied Mechanics (Hoover 2007, section IV): kernels, equations of state, the pair sums.
+
+Particle state {x, v, rho, e}, e the internal energy per unit mass.  With
+w_ij the kernel and grad_i w_ij = (dw/dr / r) x_ij = wfd_ij x_ij:
+
+* density by summation, rho_i = sum_j m w_ij (self term included), or by the
+  continuity equation  rho_dot_i = sum_j m v_ij . grad_i w_ij;
+* motion  v_dot_i = -m sum_j [(P/rho^2)_i + (P/rho^2)_j + Pi_ij] grad_i w_ij
+  (momentum-conserving form, paper IV.B), Pi_ij Monaghan's artificial viscosity;
+* energy  e_dot_i = (m/2) sum_j [(P/rho^2)_i + (P/rho^2)_j + Pi_ij] v_ij . grad_i w_ij
+  plus heat conduction (the energy-conserving symmetric form of IV.D);
+* Monaghan's trick (XSPH): x_dot_i = v_i + eps m sum_j (v_j - v_i) w_ij / rho_ij.
+
+The scalar pressure enters through P/rho^2; a pressure tensor for solids would
+replace (P/rho^2)_i by a tensor contracted with grad w in the same pair loop.
+Viscosity and heat conduction follow LAMMPS's SPH package (sph/idealgas,
+sph/heatconduction) term by term, so that the reference can match it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InputError
+
+# Kernel constants: w = C/h^d * f(r/h).  Lucy: f = (1 + 3s)(1 - s)^3; quartic (LAMMPS sph/rhosum): (1 - s^2)^4.
+LUCY = {1: 5.0 / 4.0, 2: 5.0 / math.pi, 3: 105.0 / (16.0 * math.pi)}
+QUARTIC = {2: 5.0 / math.pi, 3: 2.1541870227086614782}
+
+
+def kernel_w(kind: str, r2: np.ndarray, h: float, dim: int) -> np.ndarray:
+    """Kernel values for squared distances r2 (zero beyond h)."""
+    if kind == "lucy":
+        s = np.sqrt(r2) / h
+        t = np.clip(1.0 - s, 0.0, None)
+        return LUCY[dim] / h**dim * (1.0 + 3.0 * s) * t**3
+    if kind == "quartic":
+        t = np.clip(1.0 - r2 / (h * h), 0.0, None)
+        return QUARTIC[dim] / h**dim * t**4
+    raise InputError(f"unknown kernel {kind!r}; accepted: lucy, quartic")
+
+
+# LAMMPS's literal constants for Lucy's (1/r) dw/dr (src/SPH/pair_sph_idealgas.cpp): 60/pi in 2D, 315/(4 pi) in 3D.
+LUCY_WFD = {2: 19.098593171027440292, 3: 25.066903536973515383}
+
+
+def kernel_wfd(kind: str, r2: np.ndarray, h: float, dim: int) -> np.ndarray:
+    """(1/r) dw/dr, finite at r = 0; zero beyond h.  Lucy: -12 C_d (h - r)^2 / h^(d+4), in LAMMPS's
+    operation order and constants for d = 2, 3."""
+    if kind == "lucy":
+        w = np.clip(h - np.sqrt(r2), 0.0, None)
+        ihsq = 1.0 / (h * h)
+        if dim == 2:
+            return -LUCY_WFD[2] * w * w * ihsq * ihsq * ihsq
+        if dim == 3:
+            return -LUCY_WFD[3] * w * w * ihsq * ihsq * ihsq * (1.0 / h)
+        return -12.0 * LUCY[1] * w * w / h**5
+    if kind == "quartic":
+        t = np.clip(1.0 - r2 / (h * h), 0.0, None)
+        return -8.0 * QUARTIC[dim] / h ** (dim + 2) * t**3
+    raise InputError(f"unknown kernel {kind!r}; accepted: lucy, quartic")
+
+
+# Equations of state: P(rho, e) and a sound speed, with the range where each is defined.
+def pressure(eos: str, rho: np.ndarray, e: np.ndarray, params: dict) -> np.ndarray:
+    """Pressure for density rho and internal energy per unit mass e."""
+    if np.any(~(rho > 0)):
+        raise InputError(f"equation of state {eos}: density must be positive; got min {float(np.min(rho)):.3g}")
+    if eos == "hoover-ideal":  # 2D ideal gas isomorphic to Lucy MD: P = rho^2/2 (paper III, IV.B)
+        return 0.5 * rho * rho
+    if eos == "cubic":  # P = rho^3 - rho^2 (paper section VI)
+        return rho**3 - rho**2
+    if eos == "ideal-gas":  # LAMMPS sph/idealgas: P = (gamma - 1) rho e with gamma = 1.4 hard-coded
+        if np.any(e < 0):
+            raise InputError(f"equation of state ideal-gas: internal energy must be >= 0; got min {float(np.min(e)):.3g}")
+        return 0.4 * rho * e
+    if eos == "tait":  # LAMMPS sph/taitwater: B ((rho/rho0)^7 - 1), B = c0^2 rho0 / 7
+        b = params["c0"] ** 2 * params["rho0"] / 7.0
+        t = rho / params["rho0"]
+        return b * (t**7 - 1.0)
+    raise InputError(f"unknown equation of state {eos!r}; accepted: hoover-ideal, cubic, ideal-gas, tait")
+
+
+def sound_speed(eos: str, rho: np.ndarray, e: np.ndarray, params: dict) -> np.ndarray:
+    """The sound speed the artificial viscosity uses (LAMMPS's convention for ideal-gas and tait)."""
+    if eos == "ideal-gas":
+        return np.sqrt(0.4 * e)  # LAMMPS: sqrt((gamma-1) e), without gamma
+    if eos == "tait":
+        return np.full_like(rho, params["c0"])
+    if eos == "hoover-ideal":
+        return np.sqrt(rho)  # dP/drho
+    return np.sqrt(np.clip(3.0 * rho**2 - 2.0 * rho, 0.0, None))

@@ -1,0 +1,73 @@
+"""The free expansion as a continuum: SPAM with Hoover's 2D ideal gas P = rho^2/2 (paper IV, Fig. 8).
+
+The initial state is the free-expansion scene's (same lattice, velocities and
+ids).  With P/rho^2 = 1/2 the SPAM motion equation is exactly Lucy-potential
+molecular dynamics (paper IV.B): the trajectories are the same.  The internal
+energy starts at e = rho/2, the value the equation of state gives along an
+adiabat (de = P d rho / rho^2), so that E = K + sum m e; it does not feed back
+into the motion.  ``xsph`` > 0 switches on Monaghan's trick.  Particles of
+the first and third quadrants of the filled square are type 2 (Fig. 8's
+shading), the others type 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..scene.model import Particles, SmoothParticles
+from ..scene.params import Param
+from . import free_expansion as fe
+
+DESCRIPTION = "SPAM free expansion, P = rho^2/2, with or without Monaghan's trick (Hoover 2007, IV, Fig. 8)"
+
+PARAMETERS = {k: fe.PARAMETERS[k] for k in ("n", "h", "rho0", "energy_per_particle", "seed")}
+PARAMETERS.update({
+    "xsph": Param(float, "coefficient of Monaghan's trick (0: off; Monaghan uses 0.5)", ge=0, le=1),
+    "xsph_mean": Param(str, "mean pair density of Monaghan's trick", choices=("arithmetic", "geometric")),
+    "density": Param(str, "density by kernel summation or by the continuity equation",
+                     choices=("summation", "continuity")),
+})
+
+OBSERVABLES = {
+    "interpenetration_final": "mass-weighted mixing entropy of the two labels on a grid of cells h wide, divided "
+                              "by ln 2: 0 unmixed, 1 fully mixed (see twoview.analysis.mixing)",
+    "momentum_change": "|P_end - P_0| (linear momentum, conserved by the pair form)",
+}
+
+STABILITY_STEPS = 400
+
+
+def default_time(params: dict) -> float:
+    return fe.default_time(params)
+
+
+def labels(x: np.ndarray, side: float) -> np.ndarray:
+    """Type 2 for the first (upper right) and third (lower left) quadrants of the filled square."""
+    c = side / 2.0
+    upper, right = x[:, 1] >= c, x[:, 0] >= c
+    return np.where(upper == right, 2, 1)
+
+
+def build(params: dict) -> dict:
+    base = fe.build({**params, "potential": "exact", "table_points": 10, "table_style": "spline",
+                     "table_spacing": "rsq"})
+    m, a, side = fe.geometry(params)
+    x, v = base["particles"].positions, base["particles"].velocities
+    sph = SmoothParticles(kernel="lucy", h=params["h"], eos="hoover-ideal", density=params["density"],
+                          xsph=params["xsph"], xsph_mean=params["xsph_mean"])
+    from ..engines.reference.spam import SpamRates
+
+    rho = SpamRates(sph, base["box"], np.ones(len(x))).summation_density(x)
+    return {"box": base["box"],
+            "particles": Particles.create(x, v, 1.0, types=labels(x, m * a), density=rho, energy=0.5 * rho),
+            "interactions": [sph]}
+
+
+def observables(scene, x: np.ndarray, v: np.ndarray, thermo: dict) -> dict:
+    from ..analysis.mixing import interpenetration
+
+    p = scene.particles
+    return {"interpenetration_final": interpenetration(x[:, :2], p.types, scene.box.lo, scene.box.hi,
+                                                       scene.parameters["h"]),
+            "momentum_change": float(np.linalg.norm((v[:, :2] * p.masses[:, None]).sum(axis=0)
+                                                    - (p.velocities * p.masses[:, None]).sum(axis=0)))}

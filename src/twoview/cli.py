@@ -210,6 +210,14 @@ def build_parser() -> Parser:
     p.add_argument("run_dir", metavar="RUN_DIR")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
+    p = sub.add_parser("interpenetration", help="mixing of the two labelled sets against time, and Fig. 8",
+                       description="For runs whose particles carry two labels (types 1 and 2, e.g. "
+                       "spam-free-expansion's quadrants): the interpenetration (mass-weighted mixing entropy on "
+                       "cells about h wide, / ln 2) against time, interpenetration.json, and fig8.png with the final "
+                       "positions of each run. Give the conventional and the Monaghan's-trick runs for Fig. 8.")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+
     p = sub.add_parser("validate", help="run a scene's validation cases and write the report",
                        description="Run the validation cases of validation/<scene>.toml: report.json and a "
                        "self-contained report.html with figures. Exit code 1 if any check fails.")
@@ -434,9 +442,19 @@ def cmd_partition(args) -> int:
     return 0
 
 
+def cmd_interpenetration(args) -> int:
+    from .workflows.interpenetration import interpenetration_workflow
+
+    r = interpenetration_workflow(args.run_dirs, args.out)
+    for label, v in r["runs"].items():
+        print(f"{label}: interpenetration {v['interpenetration'][0]:.3f} -> {v['final']:.3f}")
+    print(f"-> {args.out}/fig8.png")
+    return 0
+
+
 COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
             "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate, "fields": cmd_fields,
-            "entropy": cmd_entropy, "partition": cmd_partition}
+            "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration}
 
 
 def main(argv=None) -> int:

@@ -251,3 +251,31 @@ def pareto_figure(path: Path, rows: list, fronts: dict, crossovers: dict, title:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def fig8_figure(path: Path, series: dict) -> None:
+    """Fig. 8 analogue: final positions by label for each run, and the interpenetration against time."""
+    plt = _plt()
+    k = len(series)
+    fig, axes = plt.subplots(1, k + 1, figsize=(4.6 * (k + 1), 4.4), squeeze=False)
+    for ax, (label, s) in zip(axes[0], series.items()):
+        fr = s["last_frame"]
+        for t, col in ((1, "0.75"), (2, "k")):
+            sel = fr.types == t
+            ax.plot(fr.x[sel, 0], fr.x[sel, 1], ".", color=col, ms=1.2)
+        ax.set_xlim(fr.lo[0], fr.hi[0])
+        ax.set_ylim(fr.lo[1], fr.hi[1])
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        ax.set_title(f"{label}\nt = {s['time'][-1]:g}", fontsize=8)
+    ax = axes[0][-1]
+    for label, s in series.items():
+        ax.plot(s["time"], s["interpenetration"], label=label.split(":")[1].strip())
+    ax.set_xlabel("time")
+    ax.set_ylabel("interpenetration (mixing entropy / ln 2)")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -29,3 +29,20 @@ def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses
     with np.errstate(divide="ignore", invalid="ignore"):
         hmix = -(np.where(f > 0, f * np.log(f), 0.0) + np.where(f < 1, (1 - f) * np.log(1 - f), 0.0))
     return float(np.sum(total[occ] * hmix) / np.sum(total[occ]) / np.log(2.0))
+
+
+def interpenetration_series(run_dir, h: float) -> dict:
+    """I(t) over the frames of a run (float64 reader, one frame in memory), with the types from the dump."""
+    from pathlib import Path
+
+    from ..rundir import read_summary
+    from ..trajio import iter_frames
+
+    run_dir = Path(run_dir)
+    dt = float(read_summary(run_dir)["dt"])
+    t, values, last = [], [], None
+    for fr in iter_frames(run_dir / "traj.dump"):
+        t.append(fr.step * dt)
+        values.append(interpenetration(fr.x[:, :2], fr.types, fr.lo[:2], fr.hi[:2], h))
+        last = fr
+    return {"time": np.array(t), "interpenetration": np.array(values), "last_frame": last}

@@ -1,7 +1,8 @@
 """The free expansion as a continuum: SPAM with Hoover's 2D ideal gas P = rho^2/2 (paper IV, Fig. 8).
 
-The initial state is the free-expansion scene's (same lattice, velocities and
-ids).  With P/rho^2 = 1/2 the SPAM motion equation is exactly Lucy-potential
+The initial state is the free-expansion scene's lattice and ids, at rest
+(``start = "rest"``, a quiescent continuum as in Fig. 8) or with that scene's
+compensating random velocities (``start = "md"``, for the isomorphism).  With P/rho^2 = 1/2 the SPAM motion equation is exactly Lucy-potential
 molecular dynamics (paper IV.B): the trajectories are the same.  The internal
 energy starts at e = rho/2, the value the equation of state gives along an
 adiabat (de = P d rho / rho^2), so that E = K + sum m e; it does not feed back
@@ -22,10 +23,12 @@ DESCRIPTION = "SPAM free expansion, P = rho^2/2, with or without Monaghan's tric
 
 PARAMETERS = {k: fe.PARAMETERS[k] for k in ("n", "h", "rho0", "energy_per_particle", "seed")}
 PARAMETERS.update({
-    "xsph": Param(float, "coefficient of Monaghan's trick (0: off; Monaghan uses 0.5)", ge=0, le=1),
+    "xsph": Param(float, "coefficient of Monaghan's trick (0: off; 1: Hoover's form; Monaghan often uses 0.5)", ge=0, le=1),
     "xsph_mean": Param(str, "mean pair density of Monaghan's trick", choices=("arithmetic", "geometric")),
     "density": Param(str, "density by kernel summation or by the continuity equation",
                      choices=("summation", "continuity")),
+    "start": Param(str, "initial velocities: 'rest' (a quiescent continuum) or 'md' (the free-expansion scene's "
+                   "compensating random velocities, for the isomorphism with MD)", choices=("rest", "md")),
 })
 
 OBSERVABLES = {
@@ -53,6 +56,8 @@ def build(params: dict) -> dict:
                      "table_spacing": "rsq"})
     m, a, side = fe.geometry(params)
     x, v = base["particles"].positions, base["particles"].velocities
+    if params["start"] == "rest":
+        v = np.zeros_like(v)
     sph = SmoothParticles(kernel="lucy", h=params["h"], eos="hoover-ideal", density=params["density"],
                           xsph=params["xsph"], xsph_mean=params["xsph_mean"])
     from ..engines.reference.spam import SpamRates

@@ -15,9 +15,13 @@ from ..report import render_html
 from ..rundir import staged, versions, write_json
 from ..scene.loader import inputs_dir, load_scene
 from ..verdicts import report_record
-from . import validate_chain, validate_free_expansion
+from types import SimpleNamespace
 
-VALIDATORS = {"chain": validate_chain, "free-expansion": validate_free_expansion}
+from . import validate_chain, validate_free_expansion, validate_spam
+
+VALIDATORS = {"chain": validate_chain, "free-expansion": validate_free_expansion,
+              "spam-free-expansion": SimpleNamespace(run_checks=validate_spam.run_checks_spam),
+              "sph-gas": SimpleNamespace(run_checks=validate_spam.run_checks_gas)}
 
 
 def validation_dir() -> Path:

@@ -158,5 +158,6 @@ def run_spam(scene, out_dir, progress: bool = True) -> dict:
         wall = time.perf_counter() - t0
         summary = finish_run(scene, stage, engine="reference", wall_seconds=wall,
                              force_evaluations=rates.evaluations, status=status, message=message,
-                             extra={"energy_note": "pe is the internal energy sum m e (smooth particles)"})
+                             extra={"energy_note": "pe is the internal energy sum m e (smooth particles)",
+                                    "isolated_particles_max": getattr(rates, "isolated_max", 0)})
     return summary

@@ -76,9 +76,10 @@ class SpamRates:
         sph, h, m, n = self.sph, self.h, self.m, len(x)
         i, j, d, r2 = self._pairs(x)
         lonely = np.setdiff1d(np.arange(n), np.union1d(i, j))
-        if lonely.size:
-            raise SpamStateError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {h:g} "
-                                 "(the continuum has torn apart there)")
+        if lonely.size and self.evaluations == 1:
+            raise InputError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {h:g} in the initial "
+                             "state: a smooth particle must overlap others (move it, or raise h)")
+        self.isolated_max = max(getattr(self, "isolated_max", 0), int(lonely.size))
         if sph.density == "summation":
             w = kernel_w(sph.density_kernel, r2, h, self.dim)
             rho = m * self.w0 + np.bincount(i, m[j] * w, n) + np.bincount(j, m[i] * w, n)

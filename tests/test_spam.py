@@ -1,0 +1,109 @@
+"""Smooth particles (paper section IV): physics, the reference engine, LAMMPS's SPH package, validation."""
+
+import json
+
+import numpy as np
+import pytest
+
+from twoview.compare import compare_runs
+from twoview.engines import run_scene
+from twoview.engines.lammps.deck import write_deck
+from twoview.errors import EngineUnavailable, InputError
+from twoview.physics.spam import kernel_w, kernel_wfd, pressure
+from twoview.physics.lucy import lucy_fscalar, lucy_weight
+from twoview.scene.loader import load_scene
+from twoview.trajio import iter_frames
+
+
+def test_kernels_match_the_physics_and_lammps():
+    r = np.linspace(0.0, 2.9, 30)
+    assert np.allclose(kernel_w("lucy", r * r, 3.0, 2), lucy_weight(r, 3.0), rtol=1e-14, atol=0)
+    # (1/r) dw/dr = -fscalar of the Lucy potential; LAMMPS's 2D constant 60/pi (pair_sph_idealgas.cpp).
+    assert np.allclose(kernel_wfd("lucy", r * r, 3.0, 2), -lucy_fscalar(r, 3.0), rtol=1e-14, atol=0)
+    # LAMMPS's sph/rhosum kernel: 5/(pi h^2) (1 - r^2/h^2)^4, normalised in 2D.
+    from scipy.integrate import quad
+
+    assert quad(lambda s: kernel_w("quartic", np.array([s * s]), 2.0, 2)[0] * 2 * np.pi * s, 0, 2)[0] == \
+        pytest.approx(1.0, abs=1e-12)
+
+
+def test_equations_of_state_and_their_ranges():
+    rho, e = np.array([0.5, 1.0, 2.0]), np.array([1.0, 1.0, 1.0])
+    assert np.allclose(pressure("hoover-ideal", rho, e, {}), rho**2 / 2)
+    assert np.allclose(pressure("cubic", rho, e, {}), rho**3 - rho**2)
+    assert np.allclose(pressure("ideal-gas", rho, e, {}), 0.4 * rho * e)
+    with pytest.raises(InputError, match="density must be positive"):
+        pressure("ideal-gas", np.array([1.0, 0.0]), e[:2], {})
+    with pytest.raises(InputError, match="internal energy must be >= 0"):
+        pressure("ideal-gas", rho, -e, {})
+
+
+def test_isomorphism_with_lucy_md(tmp_path):
+    # Paper IV.B: P = rho^2/2 makes the SPAM motion equation Lucy-potential MD, trajectory for trajectory.
+    sets = ["n=256", "steps=100", "dump_every=10"]
+    run_scene(load_scene("spam-free-expansion", sets + ["start=md"]), tmp_path / "spam", "reference", progress=False)
+    run_scene(load_scene("free-expansion", sets), tmp_path / "md", "reference", progress=False)
+    rec, _ = compare_runs(tmp_path / "spam", tmp_path / "md", same_scene=False)
+    assert rec["max_position_difference"] < 1e-11 and rec["n_frames_compared"] == 11
+
+
+def test_monaghans_trick_reduces_interpenetration_and_conserves(tmp_path):
+    out = {}
+    for xs in (0, 1):
+        out[xs] = run_scene(load_scene("spam-free-expansion", ["n=256", f"xsph={xs}"]), tmp_path / f"x{xs}",
+                            "reference", progress=False)
+    # Paper IV.C / Fig. 8: the trick keeps the labelled quadrants apart (measured 0.42 of the conventional at n = 1024).
+    assert out[1]["observables"]["interpenetration_final"] < 0.8 * out[0]["observables"]["interpenetration_final"]
+    for s in out.values():
+        assert s["observables"]["momentum_change"] < 1e-11  # pair form: momentum exact
+        assert s["energy"]["max_abs_rel_error"] < 1e-5  # K + sum m e to RK4's error
+    frames = list(iter_frames(tmp_path / "x1" / "traj.dump"))
+    assert {"rho", "e"} <= set(frames[-1].columns)
+
+
+def test_lammps_sph_matches_the_reference_step_for_step(tmp_path):
+    scene = load_scene("sph-gas", ["n=256", "steps=100", "dump_every=10", "conductivity=0.5"])
+    run_scene(scene, tmp_path / "ref", "reference", progress=False)
+    run_scene(scene, tmp_path / "lmp", "lammps", progress=False)
+    rec, _ = compare_runs(tmp_path / "ref", tmp_path / "lmp")
+    # Same equations, same fix sph update order: rounding only (deck's run 0 fills the ghosts' vest).
+    assert rec["max_position_difference"] < 1e-12 and rec["max_velocity_difference"] < 1e-12
+    for fa, fb in zip(iter_frames(tmp_path / "ref" / "traj.dump"), iter_frames(tmp_path / "lmp" / "traj.dump")):
+        assert np.max(np.abs(fa.columns["rho"] - fb.columns["rho"])) < 1e-12
+        assert np.max(np.abs(fa.columns["e"] - fb.columns["e"])) < 1e-12
+
+
+def test_lammps_refuses_what_its_sph_package_lacks():
+    with pytest.raises(EngineUnavailable, match="XSPH"):
+        write_deck(load_scene("spam-free-expansion", ["n=256", "xsph=1", "integrator=verlet"]))
+    with pytest.raises(EngineUnavailable, match="free-expansion scene"):
+        write_deck(load_scene("spam-free-expansion", ["n=256", "integrator=verlet"]))
+    with pytest.raises(EngineUnavailable, match="fix sph"):
+        write_deck(load_scene("sph-gas", ["integrator=rk4"]))
+    d = write_deck(load_scene("sph-gas", ["n=256"]))
+    assert "atom_style sph" in d.text and "fix twv_sph all sph" in d.text and "run 0 post no" in d.text
+    assert d.text.index("run 0 post no") < d.text.index("fix twv_thermo")  # outputs start with the real run
+
+
+def test_bad_smooth_particle_states(tmp_path):
+    # A particle with no neighbour in the initial state is refused with its number.
+    with pytest.raises(InputError, match="no neighbour"):
+        run_scene(load_scene("sph-gas", ["n=256", "h=0.5", "jitter=0"]), tmp_path / "lonely", "reference",
+                  progress=False)
+    # Negative internal energy is outside the ideal gas's range: the run stops as unstable, saying why.
+    from twoview.engines.reference.spam import SpamRates, SpamStateError
+
+    scene = load_scene("sph-gas", ["n=256"])
+    rates = SpamRates(scene.interactions[0], scene.box, scene.particles.masses)
+    p = scene.particles
+    with pytest.raises(SpamStateError, match="internal energy must be >= 0"):
+        rates(p.positions, p.velocities, p.density, -p.energy)
+    with pytest.raises(SpamStateError, match="densities must be positive"):
+        rates(p.positions, p.velocities, np.zeros(p.n), p.energy)
+
+
+def test_spam_validations_pass(tmp_path):
+    from twoview.workflows.validate import validate
+
+    r = validate("sph-gas", tmp_path / "g", progress=False)
+    assert r["passed"], [c["name"] for c in r["checks"] if not c["passed"]]

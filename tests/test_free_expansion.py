@@ -116,7 +116,7 @@ def test_deck_uses_lepton_or_table():
     assert "pair_style lepton 3.0" in d.text and "(1+3*r/3.0)*(1-r/3.0)^3" in d.text and not d.files
     d = write_deck(load_scene("free-expansion", ["n=1024", "integrator=verlet", "potential=table",
                                                   "table_points=500", "table_style=linear"]))
-    assert "pair_style table linear 500" in d.text and "pair_coeff 1 1 lucy.table LUCY 3.0" in d.text
+    assert "pair_style table linear 500" in d.text and "pair_coeff * * lucy.table LUCY 3.0" in d.text
     assert "lucy.table" in d.files
     assert "bond" not in d.text and "comm_modify" not in d.text
 

@@ -76,8 +76,8 @@ def test_lammps_sph_matches_the_reference_step_for_step(tmp_path):
 def test_lammps_refuses_what_its_sph_package_lacks():
     with pytest.raises(EngineUnavailable, match="XSPH"):
         write_deck(load_scene("spam-free-expansion", ["n=256", "xsph=1", "integrator=verlet"]))
-    with pytest.raises(EngineUnavailable, match="free-expansion scene"):
-        write_deck(load_scene("spam-free-expansion", ["n=256", "integrator=verlet"]))
+    with pytest.raises(EngineUnavailable, match="summation density"):
+        write_deck(load_scene("spam-free-expansion", ["n=256"]))  # rk4 and Lucy summation density
     with pytest.raises(EngineUnavailable, match="fix sph"):
         write_deck(load_scene("sph-gas", ["integrator=rk4"]))
     d = write_deck(load_scene("sph-gas", ["n=256"]))
@@ -107,3 +107,17 @@ def test_spam_validations_pass(tmp_path):
 
     r = validate("sph-gas", tmp_path / "g", progress=False)
     assert r["passed"], [c["name"] for c in r["checks"] if not c["passed"]]
+
+
+@pytest.mark.parametrize("eos,route,tolerance", [("hoover-ideal", "pair_style lepton", 1e-12),
+                                                 ("cubic", "pair_style eam/alloy", 1e-7)])
+def test_exact_md_routes_for_inviscid_spam(tmp_path, eos, route, tolerance):
+    # P = rho^2/2 is Lucy-potential MD; P = rho^3 - rho^2 with summation density is an embedded-atom
+    # potential (lammps-facts: eam/alloy reproduced a SPAM force to ~4e-9 with a 20001 x 6001 setfl table).
+    scene = load_scene("spam-free-expansion", ["n=256", "integrator=verlet", "steps=60", "dump_every=10", f"eos={eos}"])
+    assert route in write_deck(scene).text
+    ref = run_scene(scene, tmp_path / "ref", "reference", progress=False)
+    lmp = run_scene(scene, tmp_path / "lmp", "lammps", progress=False)
+    assert lmp["energy"]["initial"] == pytest.approx(ref["energy"]["initial"], rel=1e-12)  # pe = sum m e at t = 0
+    rec, _ = compare_runs(tmp_path / "ref", tmp_path / "lmp")
+    assert rec["max_position_difference"] < tolerance

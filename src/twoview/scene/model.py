@@ -118,6 +118,18 @@ class PairPotential:
 
 
 @dataclass(frozen=True)
+class EmbeddedAtom:
+    """A many-body energy sum_k F(rho_k), rho_k = sum_{j != k} f(r_kj): the exact MD form of SPAM with
+    P = rho^3 - rho^2 (see physics.spam_eam); LAMMPS writes it as pair_style eam/alloy."""
+
+    name: str  # "spam-cubic"
+    h: float
+    mass: float
+    rho_max: float  # the table covers rho from 0 to rho_max
+    kind: str = field(default="eam", init=False)
+
+
+@dataclass(frozen=True)
 class SmoothParticles:
     """Smooth Particle Applied Mechanics (paper section IV): the particles are a continuum.
 

@@ -20,7 +20,7 @@ from ...physics.potentials import make_potential
 from .tables import bond_table_text, table_text
 from ...safe_text import check_title
 
-SUPPORTED = {"harmonic_bonds", "pair"}
+SUPPORTED = {"harmonic_bonds", "pair", "eam"}
 DUMP_COLUMNS = "id type x y z vx vy vz"
 
 
@@ -44,12 +44,13 @@ class Deck:
     dump_columns: str = DUMP_COLUMNS
     dump_names: str = ""  # dump_modify colname pairs for computed columns
     single_run: bool = False  # must run as one `run N` (fix sph resets its velocity estimate at each run)
+    pe_offset: float = 0.0  # added to LAMMPS's pe in thermo.csv (an exact route whose energy zero differs)
 
     def final_output(self, step: int) -> list[str]:
         """Commands that add the row and frame of ``step`` when the regular output skipped it."""
         out = []
         if step % self.thermo_every:
-            out.append(f"print {thermo_print_text()} append thermo.csv screen no")
+            out.append(f"print {thermo_print_text(self.pe_offset)} append thermo.csv screen no")
         if step % self.dump_every:
             out.append(f"write_dump all custom traj.dump {self.dump_columns} modify sort id format float %.17g "
                        f"{self.dump_names}append yes")
@@ -148,10 +149,11 @@ def _max_bond_length(scene) -> float:
     return best
 
 
-def output_commands(t_every: int, d_every: int, steps: int, columns: str = DUMP_COLUMNS, names: str = "") -> list[str]:
+def output_commands(t_every: int, d_every: int, steps: int, columns: str = DUMP_COLUMNS, names: str = "",
+                    pe_offset: float = 0.0) -> list[str]:
     """thermo.csv (fix print, full precision), traj.dump and the log's thermo, common to every deck."""
     return [
-        f"fix twv_thermo all print {t_every} {thermo_print_text()} file thermo.csv screen no "
+        f"fix twv_thermo all print {t_every} {thermo_print_text(pe_offset)} file thermo.csv screen no "
         '"title" "step,time,ke,pe,etotal"',
         f"dump twv_traj all custom {d_every} traj.dump {columns}",
         f"dump_modify twv_traj sort id format float %.17g {names}".rstrip(),
@@ -161,12 +163,13 @@ def output_commands(t_every: int, d_every: int, steps: int, columns: str = DUMP_
     ]
 
 
-def thermo_print_text() -> str:
+def thermo_print_text(pe_offset: float = 0.0) -> str:
     # etotal is summed inside $(): a v_ variable would pass through a 15-digit string.
-    return '"$(step),$(time:%.17g),$(c_twv_ke:%.17g),$(c_twv_pe:%.17g),$(c_twv_ke+c_twv_pe:%.17g)"'
+    pe = f"c_twv_pe+{float(pe_offset)!r}" if pe_offset else "c_twv_pe"
+    return f'"$(step),$(time:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)"'
 
 
-def write_deck(scene) -> Deck:
+def write_deck(scene, pe_offset: float = 0.0) -> Deck:
     """Build the deck for ``scene``, or raise EngineUnavailable naming what LAMMPS cannot do."""
     if "spam" in scene.kinds():
         from .sph_deck import write_sph_deck
@@ -211,23 +214,32 @@ def write_deck(scene) -> Deck:
                      f"   # phi = (k/2)(r - r0)^2 with k = {num(b.k)}; LAMMPS's K = k/2")
     pairs = [o for o in scene.interactions if o.kind == "pair"]
     skin = 0.3
-    if len(pairs) > 1 or len({int(t) for t in scene.particles.types}) > 1 and pairs:
-        raise EngineUnavailable("the LAMMPS engine writes one pair potential between particles of one type")
+    if len(pairs) > 1:
+        raise EngineUnavailable("the LAMMPS engine writes one pair potential, acting between all particle types")
     for pair in pairs:
         pot = make_potential(pair)
         rc = num(pair.cutoff)
         skin = float(f"{0.3 * float(pair.cutoff):.6g}")  # as the reference engine's neighbour list
         if pair.representation == "exact":
             setup += [f"pair_style lepton {rc}",
-                      f'pair_coeff 1 1 "{pot.lepton()}" {rc}   # {pair.name} potential, exact expression']
+                      f'pair_coeff * * "{pot.lepton()}" {rc}   # {pair.name} potential, exact expression']
         else:
             fname, key = f"{pair.name}.table", pair.name.upper()
             files[fname] = table_text(pot, key, pair.table_points, pair.table_rlo, pair.table_spacing,
                                       f"{pair.name} potential, " + " ".join(f"{k}={v}" for k, v in pair.params)
                                       + f", written by twoview {__version__}")
             setup += [f"pair_style table {pair.table_style} {pair.table_points}",
-                      f"pair_coeff 1 1 {fname} {key} {rc}   # {pair.name} potential, "
+                      f"pair_coeff * * {fname} {key} {rc}   # {pair.name} potential, "
                       f"{pair.table_points}-point {pair.table_spacing} table, inner cutoff {num(pair.table_rlo)}"]
+    for eam in (o for o in scene.interactions if o.kind == "eam"):
+        from ...physics.spam_eam import setfl_text
+
+        files["spam.eam.alloy"] = setfl_text(eam.h, eam.mass, eam.rho_max, title=f"twoview {__version__}")
+        skin = float(f"{0.3 * eam.h:.6g}")
+        setup += ["pair_style eam/alloy",
+                  "pair_coeff * * spam.eam.alloy " + " ".join(["X"] * int(scene.particles.types.max()))
+                  + "   # SPAM, P = rho^3 - rho^2, as an embedded-atom potential"]
+        pairs = pairs or [eam]
     if bonds and not pairs:
         # No pair style: ghost atoms must still reach every bond partner.
         setup.append(f"comm_modify cutoff {num(2.0 * _max_bond_length(scene) + 0.3)}")
@@ -243,7 +255,7 @@ def write_deck(scene) -> Deck:
         "compute twv_ke all ke",
         "compute twv_pe all pe",
     ]
-    setup += output_commands(t_every, d_every, steps)
+    setup += output_commands(t_every, d_every, steps, pe_offset=pe_offset)
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
                 thermo_every=t_every, dump_every=d_every, files=files,
-                lepton=any(p.representation == "exact" for p in pairs))
+                lepton=any(getattr(p, "representation", "") == "exact" for p in pairs), pe_offset=pe_offset)

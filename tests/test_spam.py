@@ -121,3 +121,12 @@ def test_exact_md_routes_for_inviscid_spam(tmp_path, eos, route, tolerance):
     assert lmp["energy"]["initial"] == pytest.approx(ref["energy"]["initial"], rel=1e-12)  # pe = sum m e at t = 0
     rec, _ = compare_runs(tmp_path / "ref", tmp_path / "lmp")
     assert rec["max_position_difference"] < tolerance
+
+
+def test_tait_water_matches_lammps_taitwater(tmp_path):
+    scene = load_scene("sph-gas", ["n=256", "eos=tait", "c0=5", "steps=100", "dump_every=20", "velocity_noise=0.05"])
+    assert "pair_style sph/taitwater" in write_deck(scene).text
+    run_scene(scene, tmp_path / "ref", "reference", progress=False)
+    run_scene(scene, tmp_path / "lmp", "lammps", progress=False)
+    rec, _ = compare_runs(tmp_path / "ref", tmp_path / "lmp")
+    assert rec["max_position_difference"] < 1e-12 and rec["max_velocity_difference"] < 1e-11

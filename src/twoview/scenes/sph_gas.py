@@ -1,7 +1,8 @@
 """A 2D ideal gas of smooth particles that both engines express exactly: the cross-code SPAM scene.
 
 Lucy's kernel (range h), the continuity equation for the density, LAMMPS's
-ideal gas P = 0.4 rho e (gamma = 1.4, sph/idealgas), Monaghan's linear
+ideal gas P = 0.4 rho e (gamma = 1.4, sph/idealgas) or Tait's equation
+B((rho/rho0)^7 - 1) (sph/taitwater, where the hot disc only heats), Monaghan's linear
 artificial viscosity (alpha) and optionally sph/heatconduction's diffusivity
 D, integrated with fix sph's scheme (integrator "verlet") or with RK4
 (reference only).  A jittered square lattice (spacing 1, mass rho0) at rest
@@ -30,6 +31,9 @@ PARAMETERS = {
     "e0": Param(float, "internal energy per unit mass", gt=0),
     "blast": Param(float, "energy factor inside the hot disc", ge=1),
     "blast_radius": Param(float, "radius of the hot disc", ge=0),
+    "eos": Param(str, "equation of state: ideal-gas (0.4 rho e, LAMMPS sph/idealgas) or tait (sph/taitwater)",
+                 choices=("ideal-gas", "tait")),
+    "c0": Param(float, "Tait equation of state: sound speed (B = c0^2 rho0 / 7)", gt=0),
     "viscosity": Param(float, "Monaghan's artificial-viscosity alpha", ge=0),
     "conductivity": Param(float, "heat-conduction diffusivity D (sph/heatconduction)", ge=0),
     "jitter": Param(float, "random lattice displacement (fraction of the spacing)", ge=0, le=0.4),
@@ -56,8 +60,9 @@ def build(params: dict) -> dict:
     e = np.full(len(x), params["e0"])
     r = np.linalg.norm(x - side / 2.0, axis=1)
     e[r < params["blast_radius"]] *= params["blast"]
-    sph = SmoothParticles(kernel="lucy", h=params["h"], eos="ideal-gas", density="continuity",
-                          viscosity=params["viscosity"], conductivity=params["conductivity"])
+    eos_params = (("c0", params["c0"]), ("rho0", params["rho0"])) if params["eos"] == "tait" else ()
+    sph = SmoothParticles(kernel="lucy", h=params["h"], eos=params["eos"], density="continuity",
+                          eos_params=eos_params, viscosity=params["viscosity"], conductivity=params["conductivity"])
     return {"box": Box(lo=(0.0, 0.0), hi=(side, side), periodic=(True, True)),
             "particles": Particles.create(x, v, params["rho0"], density=params["rho0"], energy=e),
             "interactions": [sph]}

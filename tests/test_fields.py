@@ -149,7 +149,7 @@ def test_periodic_wrap_contributes_on_both_sides():
     L, g = 20.0, 40
     x = np.array([[0.1, 10.0]])  # just inside the lower x edge
     f = grid_fields(x, np.zeros((1, 2)), 1.0, [0, 0], [L, L], g, H)
-    xg, yg = f["xg"], f["yg"]
+    yg = f["yg"]
     iy = int(np.argmin(np.abs(yg - 10.0)))
     # Grid point at x = L - 0.25: distance 0.35 through the periodic image, not 19.65.
     assert f["rho"][-1, iy] == pytest.approx(float(lucy_weight(np.hypot(0.35, yg[iy] - 10.0), H)), rel=1e-12)

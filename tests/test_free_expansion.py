@@ -1,6 +1,5 @@
 """The free-expansion scene (paper section III): builder, Lucy physics, both engines, tables."""
 
-import json
 import math
 
 import numpy as np
@@ -13,7 +12,7 @@ from twoview.engines.lammps.tables import table_text
 from twoview.engines.reference.forces import ForceFunction
 from twoview.neighbors import pairs_within
 from twoview.errors import InputError
-from twoview.physics.lucy import lucy_constant, lucy_dwdr, lucy_fscalar, lucy_weight
+from twoview.physics.lucy import lucy_dwdr, lucy_fscalar, lucy_weight
 from twoview.physics.lucy_fluid import lucy_fourier, mean_field_partition, rpa_partition
 from twoview.physics.potentials import Lucy
 from twoview.scene.loader import load_scene
@@ -90,7 +89,6 @@ def test_pair_term_matches_brute_force_through_rebuilds():
     for _ in range(4):
         x = x + rng.normal(scale=0.4, size=x.shape)  # beyond skin/2: forces a rebuild
         f, pe = force(x)
-        n = len(x)
         d = x[:, None, :] - x[None, :, :]
         d -= 16.0 * np.round(d / 16.0)
         r = np.sqrt((d**2).sum(-1))

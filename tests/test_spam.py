@@ -1,6 +1,5 @@
 """Smooth particles (paper section IV): physics, the reference engine, LAMMPS's SPH package, validation."""
 
-import json
 
 import numpy as np
 import pytest

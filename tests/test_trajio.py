@@ -1,6 +1,5 @@
 """Dump writing and the two readers (float64 text, MDAnalysis)."""
 
-import io
 
 import numpy as np
 import pytest

@@ -7,7 +7,6 @@ Exit codes: 0 ok; 1 engine failure or a failed validation; 2 bad input
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 

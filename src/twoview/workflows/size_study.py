@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 
 from ..analysis.entropy import entropy_series
 from ..analysis.partition import energy_partition

@@ -57,7 +57,7 @@ def run_checks_spam(stage, spec, sets, case, progress):
                             cfg["momentum"]["tolerance"], cfg["momentum"]["source"]))
         checks.append(Check(f"energy_max_abs_rel_error[{name}]", s["energy"]["max_abs_rel_error"], 0.0,
                             cfg["energy"]["tolerance"], cfg["energy"]["source"]))
-    series = {f"conventional: conventional (reference)": interpenetration_series(plain[1], h),
+    series = {"conventional: conventional (reference)": interpenetration_series(plain[1], h),
               f"monaghan: Monaghan's trick {case['xsph']:g} (reference)": interpenetration_series(trick[1], h)}
     i_plain, i_trick = (float(v["interpenetration"][-1]) for v in series.values())
     checks.append(Check("interpenetration_ratio[Monaghan's trick / conventional, final]", i_trick / i_plain, 0.0,

@@ -42,7 +42,7 @@ def test_table_study_bonds_are_exact_and_lucy_error_falls(tmp_path):
     s = run_table_study("chain", [], tmp_path / "chain", points=(100, 1000), progress=False)
     # The harmonic bond force is linear in r, so a table uniform in r reproduces it to rounding.
     assert all(r["force_max_rel_error"] < 1e-12 for r in s["rows"])
-    assert s["recommended"]["points"] == 100
+    assert s["recommended"]["force_max_rel_error"] <= 1e-6  # the tolerance shown met (which table is cheapest is timing)
     s = run_table_study("free-expansion", ["n=256"], tmp_path / "fe", points=(1000, 10000), styles=("linear",),
                         spacings=("rsq",), tolerance=1e-4, progress=False)
     e = {r["points"]: r["force_max_rel_error"] for r in s["rows"]}

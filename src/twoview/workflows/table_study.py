@@ -105,7 +105,10 @@ def run_table_study(spec: str, sets, out_dir, points=(100, 1000, 10000, 100000),
                         print(f"table {npts:7d} {style:6s} {spc:3s}: max |dF|/rms|F| {m['force_max_rel_error']:.3e}, "
                               f"{m['seconds_per_step'] * 1e3:.3g} ms/step", flush=True)
         ok = [r for r in rows if r["force_max_rel_error"] <= tolerance]
-        best = min(ok, key=lambda r: r["seconds_per_step"]) if ok else None
+        best = None
+        if ok:  # cheapest, with costs within 10% of the cheapest counted as equal (timing noise): then fewest points
+            fastest = min(r["seconds_per_step"] for r in ok)
+            best = min((r for r in ok if r["seconds_per_step"] <= 1.1 * fastest), key=lambda r: r["points"])
         if best:
             advice = (f"for a force error below {tolerance:g} (max |dF| / rms |F|), use a {best['points']}-point "
                       f"{best['style']} table ({best['spacing']} spacing): measured {best['force_max_rel_error']:.3g}, "

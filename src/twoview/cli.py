@@ -246,7 +246,7 @@ def cmd_scenes(args) -> int:
 
     for name in builtin_scenes():
         s = load_scene(name)
-        print(f"{name:16s} {s.particles.n:6d} particles, {s.dimension}D  {s.title}")
+        print(f"{name:20s} {s.particles.n:6d} particles, {s.dimension}D  {s.title}")
     return 0
 
 

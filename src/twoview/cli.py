@@ -217,6 +217,14 @@ def build_parser() -> Parser:
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
+    p = sub.add_parser("column", help="md-column measurements and the Fig. 9 analogue",
+                       description="For a run of md-column: the equilibrated height and density profile (with the "
+                       "cold-lattice hydrostatic estimate), the lattice sound speed, the lateral front speed after the "
+                       "release, internal voids and evaporated particles against time: column.json and fig9.png.")
+    p.add_argument("run_dir", metavar="RUN_DIR")
+    p.add_argument("--times", type=_time_list, metavar="LIST", help="snapshot times (default: five over the collapse)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+
     p = sub.add_parser("validate", help="run a scene's validation cases and write the report",
                        description="Run the validation cases of validation/<scene>.toml: report.json and a "
                        "self-contained report.html with figures. Exit code 1 if any check fails.")
@@ -451,9 +459,21 @@ def cmd_interpenetration(args) -> int:
     return 0
 
 
+def cmd_column(args) -> int:
+    from .workflows.column import column_workflow
+
+    r = column_workflow(args.run_dir, args.out, times=args.times)
+    hyd = r["hydrostatic_estimate"]
+    print(f"equilibrated height {r['equilibrated_height']:g} (cold-lattice hydrostatics "
+          f"{hyd['height']:.1f}; the paper: about 80); lattice sound speed {r['lattice_sound_speed']:.3f} "
+          f"(the paper: about 9); front speed {r['front_speed']:.3g}; voids at the end "
+          f"{r['collapse']['void_count'][-1]}, evaporated {r['collapse']['evaporated'][-1]} -> {args.out}/fig9.png")
+    return 0
+
+
 COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
             "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate, "fields": cmd_fields,
-            "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration}
+            "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration, "column": cmd_column}
 
 
 def main(argv=None) -> int:

@@ -279,3 +279,37 @@ def fig8_figure(path: Path, series: dict) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def fig9_figure(path: Path, snapshots: list, series: dict, hydro: dict | None) -> None:
+    """Fig. 9 analogue: snapshots of the collapse, the density profile at the release, and the collapse measures."""
+    plt = _plt()
+    k = len(snapshots)
+    fig = plt.figure(figsize=(3.0 * k, 7.2))
+    for n, (t, x) in enumerate(snapshots):
+        ax = fig.add_subplot(2, k, n + 1)
+        ax.plot(x[:, 0], x[:, 1], "k.", ms=0.8)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {t:g}", fontsize=9)
+        ax.tick_params(labelsize=7)
+    ax = fig.add_subplot(2, 3, 4)
+    ax.plot(series["profile_rho"], series["profile_y"], "k-", lw=1)
+    ax.axhline(series["height"], color="C0", ls="--", lw=0.8, label=f"height {series['height']:g}")
+    if hydro:
+        ax.axhline(hydro["height"], color="C1", ls=":", lw=0.8, label=f"cold-lattice hydrostatics {hydro['height']:.1f}")
+    ax.set_xlabel("density")
+    ax.set_ylabel("y")
+    ax.legend(fontsize=7)
+    ax.set_title("profile at the release", fontsize=9)
+    ax = fig.add_subplot(2, 3, 5)
+    ax.plot(series["time"], series["half_width"], "o-", ms=3)
+    ax.set_xlabel("time")
+    ax.set_ylabel("half-width of the column")
+    ax = fig.add_subplot(2, 3, 6)
+    ax.plot(series["time"], series["void_count"], "o-", ms=3, label="internal voids")
+    ax.plot(series["time"], series["evaporated"], "s-", ms=3, label="evaporated particles")
+    ax.set_xlabel("time")
+    ax.legend(fontsize=7)
+    fig.subplots_adjust(hspace=0.35, wspace=0.4)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -76,6 +76,9 @@ def read_thermo(run_dir: str | Path) -> dict[str, np.ndarray]:
         data = np.array(rows, dtype=float).reshape(-1, len(header))
     except ValueError as err:
         raise ReadError(f"{path}: malformed row ({err})") from None
+    if len(data) > 1:  # a new LAMMPS run repeats the row of the step it starts from: keep the first
+        keep = np.concatenate([[True], data[1:, 0] > np.maximum.accumulate(data[:-1, 0])])
+        data = data[keep]
     cols = {name: data[:, k] for k, name in enumerate(header)}
     cols["step"] = cols["step"].astype(np.int64)
     return cols

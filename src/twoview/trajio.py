@@ -73,6 +73,7 @@ def iter_frames(path: str | Path) -> Iterator[Frame]:
     path = Path(path)
     if not path.is_file():
         raise ReadError(f"trajectory {str(path)!r} does not exist")
+    last_step = None
     with path.open() as fh:
         while True:
             line = fh.readline()
@@ -96,6 +97,9 @@ def iter_frames(path: str | Path) -> Iterator[Frame]:
             data = data[order]
             cols = {nm: data[:, k] for k, nm in enumerate(names)}
             periodic = tuple(f == "pp" for f in flags) if len(flags) == 3 else (False, False, False)
+            if last_step is not None and step <= last_step:
+                continue  # a frame repeated at the start of a new LAMMPS run
+            last_step = step
             yield Frame(step, periodic, bounds[:, 0], bounds[:, 1], cols.pop("id").astype(np.int64),
                         cols.pop("type", np.ones(n)).astype(np.int64), cols)
 

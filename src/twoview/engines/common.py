@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,11 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds: float, force_ev
     observables: dict = {}
     if status == "ok":
         frame = last_frame(stage / "traj.dump")
-        observables = get_builder(scene.builder).observables(scene, frame.x, frame.v, thermo)
+        builder = get_builder(scene.builder)
+        if "run_dir" in inspect.signature(builder.observables).parameters:
+            observables = builder.observables(scene, frame.x, frame.v, thermo, run_dir=stage)
+        else:
+            observables = builder.observables(scene, frame.x, frame.v, thermo)
     summary = {
         "scene": scene.name,
         "title": scene.title,

@@ -162,6 +162,7 @@ def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any
         interactions=tuple(built.get("interactions", ())),
         fields=tuple(built.get("fields", ())),
         walls=tuple(built.get("walls", ())),
+        controls=tuple(builder.controls(params, typed["dt"]) if hasattr(builder, "controls") else ()),
     )
 
 

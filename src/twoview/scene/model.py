@@ -159,6 +159,44 @@ class SmoothParticles:
 
 
 @dataclass(frozen=True)
+class Gravity:
+    """Uniform field g along -y: potential energy m g y."""
+
+    g: float
+    kind: str = field(default="gravity", init=False)
+
+
+@dataclass(frozen=True)
+class MirrorWall:
+    """Phi = coefficient * (y - position)^exponent for y < position (Hoover 2007, section V: 50 dy^4 at 0)."""
+
+    coefficient: float = 50.0
+    exponent: int = 4
+    position: float = 0.0
+    kind: str = field(default="mirror_wall", init=False)
+
+
+@dataclass(frozen=True)
+class KineticControl:
+    """Hold the kinetic energy at N kT (2D) until step ``until_step``: ``mode`` "rescale" (velocities rescaled at
+    the end of every step) or "relax" (Berendsen: K relaxes towards N kT with time constant tau)."""
+
+    kT: float
+    mode: str
+    tau: float
+    until_step: int
+    kind: str = field(default="kinetic_control", init=False)
+
+
+@dataclass(frozen=True)
+class LateralRelease:
+    """After step ``at_step`` the x boundary stops being periodic and the column is free to spread."""
+
+    at_step: int
+    kind: str = field(default="lateral_release", init=False)
+
+
+@dataclass(frozen=True)
 class RunControl:
     integrator: str  # "rk4" | "verlet"
     dt: float
@@ -197,6 +235,10 @@ class Scene:
     interactions: tuple = ()
     fields: tuple = ()
     walls: tuple = ()
+    controls: tuple = ()
 
     def kinds(self) -> list[str]:
-        return [o.kind for o in (*self.interactions, *self.fields, *self.walls)]
+        return [o.kind for o in (*self.interactions, *self.fields, *self.walls, *self.controls)]
+
+    def control(self, kind: str):
+        return next((c for c in self.controls if c.kind == kind), None)

@@ -13,11 +13,11 @@ from __future__ import annotations
 from types import ModuleType
 
 from ..errors import InputError
-from . import chain, collision, free_expansion, spam_free_expansion, sph_gas
+from . import chain, collision, free_expansion, md_column, spam_free_expansion, sph_gas
 
 BUILDERS: dict[str, ModuleType] = {"chain": chain, "free-expansion": free_expansion, "collision": collision,
                                    "spam-free-expansion": spam_free_expansion,
-                                   "sph-gas": sph_gas}
+                                   "sph-gas": sph_gas, "md-column": md_column}
 
 
 def get_builder(name: str) -> ModuleType:

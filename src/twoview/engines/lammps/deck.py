@@ -20,7 +20,7 @@ from ...physics.potentials import make_potential
 from .tables import bond_table_text, table_text
 from ...safe_text import check_title
 
-SUPPORTED = {"harmonic_bonds", "pair", "eam"}
+SUPPORTED = {"harmonic_bonds", "pair", "eam", "gravity", "mirror_wall", "kinetic_control", "lateral_release"}
 DUMP_COLUMNS = "id type x y z vx vy vz"
 
 
@@ -45,6 +45,8 @@ class Deck:
     dump_names: str = ""  # dump_modify colname pairs for computed columns
     single_run: bool = False  # must run as one `run N` (fix sph resets its velocity estimate at each run)
     pe_offset: float = 0.0  # added to LAMMPS's pe in thermo.csv (an exact route whose energy zero differs)
+    phases: list = field(default_factory=list)  # [(steps, commands before)]; empty: one phase of `steps`
+    watch_from: int = 0  # the energy bound applies from this step (a thermostat acts before it)
 
     def final_output(self, step: int) -> list[str]:
         """Commands that add the row and frame of ``step`` when the regular output skipped it."""
@@ -64,9 +66,15 @@ class Deck:
         """The setup without per-step output (no thermo.csv, no dump): for timing and force measurements."""
         return [ln for ln in self.setup if not ln.startswith(("fix twv_thermo", "dump", "thermo "))] + ["thermo 0"]
 
+    def run_phases(self) -> list:
+        return self.phases or [(self.steps, [])]
+
     @property
     def text(self) -> str:
-        return "\n".join([*self.setup, f"run {self.steps}", *self.after]) + "\n"
+        body = []
+        for n, pre in self.run_phases():
+            body += [*pre, f"run {n}"]
+        return "\n".join([*self.setup, *body, *self.after]) + "\n"
 
     def write(self, folder) -> None:
         (folder / "in.lmp").write_text(self.text)
@@ -188,7 +196,7 @@ def write_deck(scene, pe_offset: float = 0.0) -> Deck:
         "# Writes thermo.csv (step,time,ke,pe,etotal as totals) and traj.dump (id type x y z vx vy vz).",
         "units lj",
         f"dimension {dim}",
-        "boundary " + " ".join("p" if p else "f" for p in per),
+        "boundary " + " ".join("p" if p else "s" for p in per),
         f"atom_style {'bond' if bonds else 'atomic'}",
         "atom_modify map array sort 0 0.0",
         "read_data data.lmp",
@@ -251,6 +259,33 @@ def write_deck(scene, pe_offset: float = 0.0) -> Deck:
     ]
     if dim == 2:
         setup.append("fix twv_2d all enforce2d")
+    for fld in scene.fields:  # gravity
+        setup += [f"fix twv_gravity all gravity {num(fld.g)} vector 0 -1 0", "fix_modify twv_gravity energy yes"]
+    for w in scene.walls:  # mirror: wall/lepton at y0 - rc, so that r = y - y0 + rc and rc - r = y0 - y
+        rc = 5.0
+        setup += [f'fix twv_wall all wall/lepton ylo {num(w.position - rc)} "{num(w.coefficient)}*({num(rc)}-r)^{w.exponent}" '
+                  f"{num(rc)} units box   # Phi = {num(w.coefficient)} dy^{w.exponent} below y = {num(w.position)}",
+                  "fix_modify twv_wall energy yes"]
+    kin, release = scene.control("kinetic_control"), scene.control("lateral_release")
+    phases, watch_from = [], 0
+    if kin is not None:
+        t = num(kin.kT)  # 2D, extra/dof 0: T = K / N, so K = N kT
+        setup += ["compute twv_temp all temp", "compute_modify twv_temp extra/dof 0"]
+        setup.append(f"fix twv_kin all temp/rescale 1 {t} {t} 0.0 1.0" if kin.mode == "rescale"
+                     else f"fix twv_kin all temp/berendsen {t} {t} {num(kin.tau)}")
+        setup.append("fix_modify twv_kin temp twv_temp")
+        watch_from = kin.until_step
+    cuts = sorted({c for c in (kin.until_step if kin else None, release.at_step if release else None)
+                   if c is not None and 0 < c < steps})
+    edges = [0, *cuts, steps]
+    for a, b in zip(edges[:-1], edges[1:]):
+        pre = []
+        if kin is not None and a == kin.until_step:
+            pre.append("unfix twv_kin")
+        if release is not None and a == release.at_step:
+            pre.append("change_box all boundary " + " ".join("s" if k == 0 else ("p" if per[k] else "s")
+                                                             for k in range(3)) + "   # lateral release")
+        phases.append((b - a, pre))
     setup += [
         "compute twv_ke all ke",
         "compute twv_pe all pe",
@@ -258,4 +293,5 @@ def write_deck(scene, pe_offset: float = 0.0) -> Deck:
     setup += output_commands(t_every, d_every, steps, pe_offset=pe_offset)
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
                 thermo_every=t_every, dump_every=d_every, files=files,
-                lepton=any(getattr(p, "representation", "") == "exact" for p in pairs), pe_offset=pe_offset)
+                lepton=any(getattr(p, "representation", "") == "exact" for p in pairs), pe_offset=pe_offset,
+                phases=phases if len(phases) > 1 else [], watch_from=watch_from)

@@ -67,17 +67,28 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
         chunk = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
         bar = Progress(label, deck.steps, progress)
         e0 = scale = None
-        while done < deck.steps:
-            m = min(chunk, deck.steps - done)
-            lmp.command(f"run {m}" if runs == 0 else f"run {m} pre no post no")
+        plan = []  # (steps, commands before, whether this run needs a full setup)
+        for n, pre in deck.run_phases():
+            left, first = n, True
+            while left > 0:
+                m_ = min(chunk, left)
+                plan.append((m_, pre if first else [], first))
+                left -= m_
+                first = False
+        for m, pre, fresh in plan:
+            lmp.commands_list(pre)
+            lmp.command(f"run {m}" if runs == 0 or (fresh and pre) else f"run {m} pre no post no")
             runs += 1
             done += m
             ke = lmp.extract_compute("twv_ke", 0, 0)
             pe = lmp.extract_compute("twv_pe", 0, 0)
-            if e0 is None:
-                e0 = _first_energy(folder)
+            if e0 is None or (deck.watch_from and done - m < deck.watch_from <= done):
+                e0 = (ke + pe, ke, pe) if e0 is not None else _first_energy(folder)
                 scale = energy_scale(*e0)
-            bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
+            if done <= deck.watch_from:
+                bad = None if math.isfinite(ke + pe) else check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
+            else:
+                bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
             if bad:
                 status, message = "unstable", _first_bad(folder, float(deck.dt)) or bad
                 if "non-finite" in message and deck.lepton:

@@ -39,6 +39,28 @@ def time_steps(scene, steps: int) -> tuple[float, float]:
     return wall / steps, wall / (force.evaluations - evals0)
 
 
+def control_kinetic(v, ke: float, kin, n: int, dt: float):
+    """Rescale velocities towards K = N kT (2D, two degrees of freedom a particle, none removed)."""
+    target = n * kin.kT
+    if ke <= 0:
+        return v, ke
+    if kin.mode == "rescale":
+        lam = np.sqrt(target / ke)
+    else:  # Berendsen, as LAMMPS fix temp/berendsen: lambda^2 = 1 + (dt/tau)(T0/T - 1)
+        lam = np.sqrt(1.0 + dt / kin.tau * (target / ke - 1.0))
+    v = v * lam
+    return v, ke * lam * lam
+
+
+def release_lateral(x, box):
+    """Fold x into the periodic cell, then make x open: the column keeps its shape and can spread."""
+    from ...scene.model import Box
+
+    x = x.copy()
+    x[:, 0] = box.lo[0] + np.mod(x[:, 0] - box.lo[0], box.lengths[0])
+    return x, Box(lo=box.lo, hi=box.hi, periodic=(False, *box.periodic[1:]))
+
+
 def run(scene, out_dir, progress: bool = True) -> dict:
     if any(o.kind == "spam" for o in scene.interactions):
         return run_spam(scene, out_dir, progress)
@@ -70,10 +92,27 @@ def run(scene, out_dir, progress: bool = True) -> dict:
                     write_frame(dump, step, lo3, hi3, per3, p.ids, p.types, wrap(x, lo, lengths, periodic), v)
 
             emit(0, x, v, ke, pe)
+            kin, release = scene.control("kinetic_control"), scene.control("lateral_release")
             for step in range(1, steps + 1):
                 x, v, f, pe = step_fn(x, v, f, dt, inv_m, force)
                 ke = kinetic_energy(v, p.masses)
-                bad = check_energy(step, ke + pe, e0, scale, dt)
+                controlled = kin is not None and step <= kin.until_step
+                if controlled:  # end of step, as LAMMPS's fix temp/rescale and temp/berendsen
+                    v, ke = control_kinetic(v, ke, kin, p.n, dt)
+                if release is not None and step == release.at_step:
+                    x, box = release_lateral(x, scene.box)
+                    lo, lengths, periodic = np.asarray(box.lo), box.lengths, box.periodic
+                    force_evals = force.evaluations
+                    force = ForceFunction(scene, box)
+                    force.evaluations = force_evals
+                    f, pe = force(x)
+                    force.evaluations -= 1  # the same positions: not a new evaluation of the dynamics
+                bad = None if (kin is not None and step <= kin.until_step) else check_energy(
+                    step, ke + pe, e0, scale, dt)
+                if bad is None and not np.isfinite(ke + pe):
+                    bad = f"the total energy became non-finite at step {step}; try a smaller dt (now {dt:g})"
+                if kin is not None and step == kin.until_step:
+                    e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)  # the energy is conserved from here on
                 if bad or not np.all(np.isfinite(x)):
                     status = "unstable"
                     message = bad or f"non-finite positions at step {step}; try a smaller dt (now {dt:g})"

@@ -106,18 +106,45 @@ class PairTerm:
         return pe
 
 
+class GravityTerm:
+    """Uniform gravity along -y: F_y = -m g, potential energy sum m g y."""
+
+    def __init__(self, field, box, masses):
+        self.g, self.m = field.g, masses
+
+    def __call__(self, x, f):
+        f[:, 1] -= self.m * self.g
+        return float(np.sum(self.m * self.g * x[:, 1]))
+
+
+class MirrorWallTerm:
+    """Phi = c (y - y0)^p below y0; F_y = -p c (y - y0)^(p - 1) there."""
+
+    def __init__(self, wall, box, masses):
+        self.c, self.p, self.y0 = wall.coefficient, wall.exponent, wall.position
+
+    def __call__(self, x, f):
+        dy = np.minimum(x[:, 1] - self.y0, 0.0)
+        f[:, 1] -= self.p * self.c * dy ** (self.p - 1)
+        return float(np.sum(self.c * dy**self.p))
+
+
 TERMS = {"harmonic_bonds": HarmonicBondTerm, "pair": PairTerm}
+FIELD_TERMS = {"gravity": GravityTerm, "mirror_wall": MirrorWallTerm}
 
 
 class ForceFunction:
     """``force(x) -> (F (N, d), pe)``; counts its evaluations in ``evaluations``."""
 
-    def __init__(self, scene):
-        unsupported = [o.kind for o in (*scene.fields, *scene.walls)] + \
+    def __init__(self, scene, box=None):
+        """``box`` replaces the scene's box (after a lateral release)."""
+        box = box or scene.box
+        unsupported = [o.kind for o in (*scene.fields, *scene.walls) if o.kind not in FIELD_TERMS] + \
                       [o.kind for o in scene.interactions if o.kind not in TERMS]
         if unsupported:
             raise EngineUnavailable(f"the reference engine has no implementation of: {', '.join(unsupported)}")
-        self.terms = [TERMS[o.kind](o, scene.box) for o in scene.interactions]
+        self.terms = [TERMS[o.kind](o, box) for o in scene.interactions]
+        self.terms += [FIELD_TERMS[o.kind](o, box, scene.particles.masses) for o in (*scene.fields, *scene.walls)]
         self.evaluations = 0
 
     def __call__(self, x: np.ndarray):

@@ -17,11 +17,12 @@ from ..scene.loader import inputs_dir, load_scene
 from ..verdicts import report_record
 from types import SimpleNamespace
 
-from . import validate_chain, validate_free_expansion, validate_spam
+from . import validate_chain, validate_column, validate_free_expansion, validate_spam
 
 VALIDATORS = {"chain": validate_chain, "free-expansion": validate_free_expansion,
               "spam-free-expansion": SimpleNamespace(run_checks=validate_spam.run_checks_spam),
-              "sph-gas": SimpleNamespace(run_checks=validate_spam.run_checks_gas)}
+              "sph-gas": SimpleNamespace(run_checks=validate_spam.run_checks_gas),
+              "md-column": validate_column}
 
 
 def validation_dir() -> Path:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from ..analysis.column import column_series, front_speed
+from ..analysis.lyapunov import growth_rate
 from ..compare import compare_runs
 from ..engines import run_scene
 from ..physics.column import hydrostatic_height, lattice_sound_speed
@@ -29,6 +30,16 @@ def run_checks(stage, spec, sets, case, progress):
     rec, ser = compare_runs(a[1], b[1])
     checks = [Check(f"step_for_step_position_difference[{k} steps]", rec["max_position_difference"],
                     cfg["step_for_step"]["expected"], cfg["step_for_step"]["tolerance"], cfg["step_for_step"]["source"])]
+    # Lyapunov divergence of the same pair over a longer stretch of the equilibration.
+    m = int(case["divergence_steps"])
+    da = _run(stage, spec, sets, "divergence-reference", "reference", "verlet", steps=m, dump_every=max(1, m // 100))
+    db = _run(stage, spec, sets, "divergence-lammps", "lammps", "verlet", steps=m, dump_every=max(1, m // 100))
+    _, dser = compare_runs(da[1], db[1])
+    fit = growth_rate(dser["frame_time"], dser["position_difference"], lo=1e-12)
+    checks.append(Check("lyapunov_fit_r2[reference vs lammps, equilibration]", fit["r2"] if fit else None,
+                        cfg["lyapunov"]["expected"], cfg["lyapunov"]["tolerance"], cfg["lyapunov"]["source"],
+                        note=(f"growth rate {fit['rate']:.4g} per unit time over t = {fit['window'][0]:g}.."
+                              f"{fit['window'][1]:g}" if fit else "no growth window")))
     ref = _run(stage, spec, sets, "reference-rk4", "reference", "rk4")
     lmp = _run(stage, spec, sets, "lammps-verlet", "lammps", "verlet")
     scene = ref[0]
@@ -72,7 +83,7 @@ def run_checks(stage, spec, sets, case, progress):
              f"Voids at the end: reference {int(sr['void_count'][-1])}, LAMMPS {int(sl['void_count'][-1])}; evaporated: "
              f"reference {int(sr['evaporated'][-1])}, LAMMPS {int(sl['evaporated'][-1])}.",
              f"Wall time: reference RK4 {ref[2]['wall_seconds']:.1f} s, LAMMPS {lmp[2]['wall_seconds']:.1f} s."]
-    extra = {"heights": {"reference": sr["height"], "lammps": sl["height"], "hydrostatic": hydro["height"]},
+    extra = {"lyapunov": fit, "heights": {"reference": sr["height"], "lammps": sl["height"], "hydrostatic": hydro["height"]},
              "front_speed": {"reference": fr, "lammps": fl}, "lattice_sound_speed": c,
              "void_count_final": {"reference": int(sr["void_count"][-1]), "lammps": int(sl["void_count"][-1])},
              "evaporated_final": {"reference": int(sr["evaporated"][-1]), "lammps": int(sl["evaporated"][-1])}}

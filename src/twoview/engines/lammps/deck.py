@@ -108,7 +108,8 @@ def _wrap(x: np.ndarray, lo, hi, periodic):
     return x, img
 
 
-def data_file(scene) -> str:
+def embedded_state(scene):
+    """(lo, hi, periodic, positions (N, 3) folded into the box, velocities (N, 3), image flags (N, 3))."""
     p = scene.particles
     lo, hi, per = scene.box.embedded()
     x3 = np.zeros((p.n, 3))
@@ -116,6 +117,12 @@ def data_file(scene) -> str:
     x3[:, : scene.dimension] = p.positions
     v3[:, : scene.dimension] = p.velocities
     x3, img = _wrap(x3, lo, hi, per)
+    return lo, hi, per, x3, v3, img
+
+
+def data_file(scene) -> str:
+    p = scene.particles
+    lo, hi, per, x3, v3, img = embedded_state(scene)
     bonds = [o for o in scene.interactions if o.kind == "harmonic_bonds"]
     types = np.unique(p.types)
     out = [f"LAMMPS data file for twoview scene {scene.name}", "",

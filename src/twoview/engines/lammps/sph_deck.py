@@ -27,7 +27,7 @@ import numpy as np
 from ... import __version__
 from ...errors import EngineUnavailable
 from ...safe_text import check_title
-from .deck import Deck, _wrap, num, output_commands, write_deck
+from .deck import Deck, embedded_state, num, output_commands, write_deck
 
 DUMP_COLUMNS = "id type x y z vx vy vz c_twv_rho v_twv_e"
 DUMP_NAMES = "colname c_twv_rho rho colname v_twv_e e "
@@ -58,12 +58,7 @@ def check_sph(scene, sph) -> None:
 
 def sph_data_file(scene) -> str:
     p = scene.particles
-    lo, hi, per = scene.box.embedded()
-    x3 = np.zeros((p.n, 3))
-    v3 = np.zeros((p.n, 3))
-    x3[:, : scene.dimension] = p.positions
-    v3[:, : scene.dimension] = p.velocities
-    x3, img = _wrap(x3, lo, hi, per)
+    lo, hi, per, x3, v3, img = embedded_state(scene)
     out = [f"LAMMPS data file for twoview scene {scene.name} (atom_style sph)", "", f"{p.n} atoms", "1 atom types", ""]
     out += [f"{num(lo[k])} {num(hi[k])} {a}lo {a}hi" for k, a in enumerate("xyz")]
     out += ["", "Masses", "", f"1 {num(p.masses[0])}", "", "Atoms # sph", ""]

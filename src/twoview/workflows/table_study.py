@@ -13,7 +13,6 @@ rms |F| over both configurations) meets the tolerance.
 from __future__ import annotations
 
 import dataclasses
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -21,10 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from ..engines.lammps.deck import write_deck
-from ..engines.lammps.execute import _lammps_message
-from ..engines.lammps.loader import lammps_class
+from ..engines.lammps.execute import lammps_session
 from ..engines.lammps.tabulation import pair_force_error, set_positions
-from ..errors import EngineError, InputError
+from ..errors import InputError
 from ..plotting import table_study_figure
 from ..rundir import staged, write_json
 from ..scene.loader import load_scene
@@ -45,13 +43,9 @@ def _variant(scene, representation, points=0, style="linear", spacing="rsq"):
 
 def _measure(scene, configs: dict, cost_steps: int) -> dict:
     deck = write_deck(scene)
-    old = os.getcwd()
     with tempfile.TemporaryDirectory() as tmp:
         deck.write(Path(tmp))
-        os.chdir(tmp)
-        lmp = None
-        try:
-            lmp = lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        with lammps_session(Path(tmp)) as lmp:
             lmp.commands_list(deck.bare_setup())
             per = {}
             for name, x in configs.items():
@@ -65,12 +59,6 @@ def _measure(scene, configs: dict, cost_steps: int) -> dict:
             t0 = time.perf_counter()
             lmp.command(f"run {cost_steps} pre no post no")
             cost = (time.perf_counter() - t0) / cost_steps
-        except Exception as err:
-            raise EngineError(f"LAMMPS: {_lammps_message(err)}") from None
-        finally:
-            if lmp is not None:
-                lmp.close()
-            os.chdir(old)
     return {"per_configuration": per, "seconds_per_step": cost,
             "force_max_rel_error": max(p["force_max_rel_error"] for p in per.values()),
             "force_rms_rel_error": max(p["force_rms_rel_error"] for p in per.values()),

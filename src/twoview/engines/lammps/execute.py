@@ -8,6 +8,7 @@ chunks; the commands and outputs are the same as those of the single
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import subprocess
@@ -117,6 +118,25 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
     return Execution(status, message, done + runs, time.perf_counter() - t0 - t_measure, measured or None)
 
 
+@contextlib.contextmanager
+def lammps_session(folder: Path):
+    """A LAMMPS instance working in ``folder`` (no log, no screen); its errors become EngineError."""
+    old = os.getcwd()
+    os.chdir(folder)
+    lmp = None
+    try:
+        lmp = lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        yield lmp
+    except EngineError:
+        raise
+    except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
+        raise EngineError(f"LAMMPS: {_lammps_message(err)}") from None
+    finally:
+        if lmp is not None:
+            lmp.close()
+        os.chdir(old)
+
+
 def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
     """Seconds per ``fix nve`` step, without output, over ``steps`` steps after the setup.
 
@@ -127,21 +147,11 @@ def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
 
     deck.write(folder)
     if ranks == 1:
-        old = os.getcwd()
-        os.chdir(folder)
-        lmp = None
-        try:
-            lmp = lammps_class()(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        with lammps_session(folder) as lmp:
             lmp.commands_list(deck.bare_setup() + ["run 0"])
             t0 = time.perf_counter()
             lmp.command(f"run {steps} pre no post no")
             return (time.perf_counter() - t0) / steps
-        except Exception as err:
-            raise EngineError(f"LAMMPS: {_lammps_message(err)}") from None
-        finally:
-            if lmp is not None:
-                lmp.close()
-            os.chdir(old)
     (folder / "bare.lmp").write_text("\n".join(deck.bare_setup() + [f"run {steps}"]) + "\n")
     cmd = [executable("mpiexec"), "-np", str(ranks), executable("lmp"), "-in", "bare.lmp", "-log", "bare.log",
            "-screen", "none", "-nocite"]

@@ -16,6 +16,16 @@ def _plt():
     return plt
 
 
+def save(fig, path: Path, tight: bool = True) -> None:
+    """Lay out (unless the caller did), write the PNG and free the figure."""
+    import matplotlib.pyplot as plt
+
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def floor_log(a, floor=1e-18):
     """|a| with zeros lifted to ``floor`` so that a log axis can show them."""
     return np.maximum(np.abs(np.asarray(a, float)), floor)
@@ -37,9 +47,7 @@ def comparison_figure(path: Path, series: dict, labels: tuple[str, str]) -> None
     ax[1].set_ylabel("|E_a - E_b|")
     ax[1].set_title("total-energy difference")
     fig.suptitle(f"{labels[0]}  vs  {labels[1]}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def error_vs_time_figure(path: Path, panels: list[dict], title: str = "") -> None:
@@ -55,9 +63,7 @@ def error_vs_time_figure(path: Path, panels: list[dict], title: str = "") -> Non
         ax.legend(fontsize=7, ncol=2)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def loglog_fit_figure(path: Path, groups: dict, xlabel: str, ylabel: str, slopes: dict | None = None,
@@ -79,9 +85,7 @@ def loglog_fit_figure(path: Path, groups: dict, xlabel: str, ylabel: str, slopes
     if title:
         ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def partition_compare_figure(path: Path, parts: dict, rpa: dict, mean_field: dict) -> None:
@@ -98,9 +102,7 @@ def partition_compare_figure(path: Path, parts: dict, rpa: dict, mean_field: dic
         a.set_ylabel(name)
         a.legend(fontsize=7)
     fig.suptitle("Energy partition of the free expansion", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def entropy_compare_figure(path: Path, series: dict) -> None:
@@ -118,9 +120,7 @@ def entropy_compare_figure(path: Path, series: dict) -> None:
     ax.set_ylabel("S/Nk - S(0)/Nk")
     ax.legend(fontsize=7)
     ax.set_title("Entropy of the free expansion (cf. Hoover 2007 Fig. 7)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def divergence_figure(path: Path, curves: dict, fit: dict | None, title: str = "") -> None:
@@ -141,9 +141,7 @@ def divergence_figure(path: Path, curves: dict, fit: dict | None, title: str = "
     ax.legend(fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def sizes_entropy_figure(path: Path, curves: dict, title: str = "") -> None:
@@ -163,9 +161,7 @@ def sizes_entropy_figure(path: Path, curves: dict, title: str = "") -> None:
     ax.set_title((title + "\n" if title else "") + "lines: particle-based, dots: cell-based, dashed: total-KE variant",
                  fontsize=9)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def stability_figure(path: Path, rows: list, trials: list, title: str = "") -> None:
@@ -188,9 +184,7 @@ def stability_figure(path: Path, rows: list, trials: list, title: str = "") -> N
     ax.set_ylabel("max |E(t)-E(0)|/|E(0)| (x: unstable)")
     ax.set_title((title + "\n" if title else "") + "dotted: linear-stability theory", fontsize=9)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def table_study_figure(path: Path, rows: list, exact: dict, tolerance: float, title: str = "") -> None:
@@ -218,9 +212,7 @@ def table_study_figure(path: Path, rows: list, exact: dict, tolerance: float, ti
     ax[1].legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 PARETO_KEYS = (("max_abs_rel_error", "energy error"), ("trajectory_error", "trajectory error at the horizon"))
@@ -248,9 +240,7 @@ def pareto_figure(path: Path, rows: list, fronts: dict, crossovers: dict, title:
         ax.legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def fig8_figure(path: Path, series: dict) -> None:
@@ -276,9 +266,7 @@ def fig8_figure(path: Path, series: dict) -> None:
     ax.set_ylabel("interpenetration (mixing entropy / ln 2)")
     ax.set_ylim(0, 1)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def fig9_figure(path: Path, snapshots: list, series: dict, hydro: dict | None) -> None:
@@ -311,5 +299,4 @@ def fig9_figure(path: Path, snapshots: list, series: dict, hydro: dict | None) -
     ax.set_xlabel("time")
     ax.legend(fontsize=7)
     fig.subplots_adjust(hspace=0.35, wspace=0.4)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path, tight=False)

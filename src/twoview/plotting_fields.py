@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plotting import _plt
+from .plotting import _plt, save
 
 
 def _extent(xg, yg):
@@ -37,9 +37,7 @@ def field_panels_figure(path: Path, xg, yg, fields: dict, time: float, title: st
         ax.set_xlabel("x")
         ax.set_ylabel("y")
     fig.suptitle(f"{title}  t = {time:.6g}".strip(), fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def above_average(z) -> np.ndarray:
@@ -73,9 +71,7 @@ def fig6_figure(path: Path, xg, yg, rho, ke, times, title: str = "") -> None:
             if col == 0:
                 ax.set_ylabel(label, fontsize=9)
     fig.suptitle(title or "black: above the spatial average (density top, kinetic energy bottom)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def entropy_figure(path: Path, time, deltas: dict, reference: float | None = None, title: str = "") -> None:
@@ -93,9 +89,7 @@ def entropy_figure(path: Path, time, deltas: dict, reference: float | None = Non
     ax.set_ylabel("[S(t) - S(0)] / Nk")
     ax.set_title(title or "entropy increase of the free expansion", fontsize=10)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)
 
 
 def partition_figure(path: Path, part: dict, title: str = "") -> None:
@@ -116,6 +110,4 @@ def partition_figure(path: Path, part: dict, title: str = "") -> None:
     ax.set_ylabel("energy per particle")
     ax.set_title(title or "energy partition", fontsize=10)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(fig, path)

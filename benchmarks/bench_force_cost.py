@@ -24,18 +24,20 @@ import numpy as np
 
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.loader import lammps_class
-from twoview.engines.reference.forces import ForceFunction
-from twoview.scene.loader import load_scene
+from twoview.engines.reference.system import System
+from twoview.engines.reference.terms import State
+from twoview.scenes import load_scene
 
 
 def reference_cost(scene, x, repeats=10):
-    force = ForceFunction(scene)
+    system = System(scene)
+    state = State(x, np.zeros_like(x))
     t0 = time.perf_counter()
-    force(x)
+    system.rates(state)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     for _ in range(repeats):
-        force(x)
+        system.rates(state)
     return (time.perf_counter() - t0) / repeats, build
 
 
@@ -77,9 +79,8 @@ def main():
 
 
 def load_like(scene, representation):
-    pairs = tuple(dataclasses.replace(o, representation=representation, table_points=20000) if o.kind == "pair" else o
-                  for o in scene.interactions)
-    return dataclasses.replace(scene, interactions=pairs)
+    return dataclasses.replace(scene, lammps=dataclasses.replace(scene.lammps, potential=representation,
+                                                                 table_points=20000))
 
 
 if __name__ == "__main__":

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from twoview.errors import InputError
-from twoview.scene.loader import load_scene
-from twoview.scenes import chain
+from twoview.scenes import load_scene
+from twoview.physics import chain
 
 
 def test_frequencies_of_the_eight_chain():

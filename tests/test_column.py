@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from twoview.compare import compare_runs
-from twoview.engines import run_scene
+from twoview.workflows.run import run_scene
 from twoview.engines.lammps.deck import write_deck
 from twoview.errors import InputError
 from twoview.physics.column import RHO_STRESS_FREE, hydrostatic_height, lattice_pressure, lattice_sound_speed
 from twoview.rundir import read_thermo
-from twoview.scene.loader import load_scene
+from twoview.scenes import load_scene
 
 SMALL = ["n=200", "width=10", "equilibration=2", "collapse=1", "dump_every=20"]
 

@@ -6,7 +6,7 @@ import pytest
 
 from twoview.engines.lammps.deck import write_deck
 from twoview.errors import EngineUnavailable
-from twoview.scene.loader import load_scene
+from twoview.scenes import load_scene
 
 
 def deck_for(*sets):

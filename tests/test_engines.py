@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from twoview.compare import compare_runs
-from twoview.engines import run_scene
-from twoview.engines.common import frame_steps
+from twoview.workflows.run import run_scene
+from twoview.rundir import output_steps as frame_steps
 from twoview.engines.lammps.loader import executable
 from twoview.rundir import RUN_FILES, read_summary, read_thermo
-from twoview.scene.loader import load_scene
+from twoview.scenes import load_scene
 from twoview.scenes import chain
 from twoview.trajio import iter_frames
 
@@ -71,7 +71,7 @@ def test_rk4_reference_matches_amplification_factor(tmp_path):
 
 def test_two_mpi_ranks_match_one(tmp_path, verlet_pair):
     base, scene, _, _ = verlet_pair
-    s = run_scene(scene, tmp_path / "np2", "lammps", np_ranks=2, progress=False)
+    s = run_scene(scene, tmp_path / "np2", "lammps", ranks=2, progress=False)
     assert s["status"] == "ok" and s["ranks"] == 2
     rec, _ = compare_runs(base / "lmp", tmp_path / "np2")
     assert rec["max_position_difference"] < 1e-12

@@ -9,8 +9,8 @@ from scipy.special import digamma, polygamma
 
 from twoview.analysis.entropy import (cell_entropy, cells_per_side, entropy_series, frame_entropies,
                                       particle_entropy, total_ke_entropy)
-from twoview.errors import InputError
-from twoview.physics.lucy import lucy_weight
+from twoview.errors import InputError, ReadError
+from twoview.physics.kernels import lucy_weight
 from twoview.trajio import iter_frames, write_frame
 from twoview.workflows.analysis import entropy_workflow
 
@@ -155,15 +155,20 @@ def test_entropy_series_streams_mdanalysis_frames(expanding_run):
     assert heavy["particle"] == pytest.approx(s["particle"][::4], abs=1e-12)
 
 
-def test_masses_come_from_scene_toml_and_a_bad_one_is_an_error(expanding_run, tmp_path):
+def test_masses_come_from_the_summary_and_a_bad_record_is_an_error(expanding_run, tmp_path):
+    # A run directory records masses per type in summary.json (masses_by_type); analysis reads them there.
     run, frames, lo, L = expanding_run
     import shutil
 
-    bad = tmp_path / "bad"
-    shutil.copytree(run, bad)
-    (bad / "scene.toml").write_text('scene = "no-such-builder"\n')
-    with pytest.raises(InputError, match="no-such-builder"):
-        entropy_series(bad, H)
+    heavy = tmp_path / "heavy"
+    shutil.copytree(run, heavy)
+    summary = json.loads((heavy / "summary.json").read_text())
+    (heavy / "summary.json").write_text(json.dumps({**summary, "masses_by_type": {"1": 2.0}}))
+    assert entropy_series(heavy, H, every=4)["particle"] == pytest.approx(
+        entropy_series(run, H, every=4, masses=2.0)["particle"], abs=1e-14)
+    (heavy / "summary.json").write_text(json.dumps({**summary, "masses_by_type": {"7": 2.0}}))
+    with pytest.raises(ReadError, match="masses_by_type"):
+        entropy_series(heavy, H)
     with pytest.raises(InputError, match="masses"):
         entropy_series(run, H, masses=np.ones(5))
     with pytest.raises(InputError, match="half the box"):

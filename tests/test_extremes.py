@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from twoview.compare import compare_runs
-from twoview.engines import run_scene
+from twoview.workflows.run import run_scene
 from twoview.rundir import read_thermo
-from twoview.scene.loader import load_scene
+from twoview.scenes import load_scene
 
 # Linear stability of the all-mode chain (w_max = 2): RK4 stable for dt <= 2 sqrt 2 / 2 = 1.41421,
 # velocity Verlet for dt < 2 / 2 = 1 (twoview.physics.linear_theory).
@@ -47,7 +47,7 @@ def test_two_lucy_particles_at_zero_separation(tmp_path):
     s = run_scene(collision("separation=0", "steps=200"), tmp_path / "lep", "lammps", progress=False)
     assert s["status"] == "unstable" and "zero separation" in s["message"]
     # A table stops below its inner cutoff: unstable, naming the cutoff and the exact expression.
-    s = run_scene(collision("separation=0", "steps=200", "representation=table"), tmp_path / "tab", "lammps",
+    s = run_scene(collision("separation=0", "steps=200", "lammps.potential=table"), tmp_path / "tab", "lammps",
                   progress=False)
     assert s["status"] == "unstable" and "inner cutoff" in s["message"] and "exact" in s["message"]
 

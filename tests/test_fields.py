@@ -10,7 +10,7 @@ from scipy.special import j0
 
 from twoview.analysis.fields import cell_fields, grid_fields, particle_fields
 from twoview.errors import InputError
-from twoview.physics.lucy import lucy_weight
+from twoview.physics.kernels import lucy_weight
 from twoview.trajio import iter_frames, write_frame
 from twoview.workflows.analysis import fields_workflow
 

@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 
 from twoview.compare import compare_runs
-from twoview.engines import run_scene
+from twoview.workflows.run import run_scene
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.tables import table_text
-from twoview.engines.reference.forces import ForceFunction
+from twoview.engines.reference.system import System
+from twoview.engines.reference.terms import State
 from twoview.neighbors import pairs_within
 from twoview.errors import InputError
-from twoview.physics.lucy import lucy_dwdr, lucy_fscalar, lucy_weight
+from twoview.physics.kernels import lucy_dwdr, lucy_fscalar, lucy_weight
 from twoview.physics.lucy_fluid import lucy_fourier, mean_field_partition, rpa_partition
 from twoview.physics.potentials import Lucy
-from twoview.scene.loader import load_scene
+from twoview.scenes import load_scene
 
 
 @pytest.mark.parametrize("dim,measure", [(1, lambda r: 2.0), (2, lambda r: 2 * np.pi * r), (3, lambda r: 4 * np.pi * r * r)])
@@ -83,12 +84,13 @@ def test_builder_refuses_bad_n():
 
 def test_pair_term_matches_brute_force_through_rebuilds():
     s = load_scene("free-expansion", ["n=256"])
-    force = ForceFunction(s)
+    system = System(s)
     rng = np.random.default_rng(5)
     x = s.particles.positions.copy()
     for _ in range(4):
         x = x + rng.normal(scale=0.4, size=x.shape)  # beyond skin/2: forces a rebuild
-        f, pe = force(x)
+        r = system.rates(State(x, np.zeros_like(x)))
+        f, pe = r.force, r.pe
         d = x[:, None, :] - x[None, :, :]
         d -= 16.0 * np.round(d / 16.0)
         r = np.sqrt((d**2).sum(-1))
@@ -96,7 +98,7 @@ def test_pair_term_matches_brute_force_through_rebuilds():
         fb = (lucy_fscalar(r, 3.0)[:, :, None] * d).sum(axis=1)
         assert np.max(np.abs(f - fb)) < 1e-14
         assert pe == pytest.approx(0.5 * lucy_weight(r, 3.0).sum(), rel=1e-13)
-    assert force.terms[0].builds >= 4
+    assert system.terms[0].list.builds >= 4
 
 
 def test_table_file_from_the_physics():

@@ -4,13 +4,24 @@ import numpy as np
 import pytest
 
 from twoview.engines.reference.steppers import rk4_step, verlet_step
+from twoview.engines.reference.terms import Rates, State
 from twoview.physics import linear_theory as lt
 
 
+class Oscillator:
+    """A rate function for the steppers: unit mass on a spring of frequency w."""
+
+    velocity_dependent = False
+
+    def __init__(self, w):
+        self.w = w
+
+    def rates(self, s):
+        return Rates(force=-self.w * self.w * s.x, pe=0.5 * self.w * self.w * float(np.sum(s.x * s.x)))
+
+
 def oscillator(w):
-    def force(x):
-        return -w * w * x, 0.5 * w * w * float(np.sum(x * x))
-    return force
+    return Oscillator(w)
 
 
 def test_rk4_amplification_series():
@@ -30,13 +41,13 @@ def test_rk4_stability_limit_is_2_sqrt2():
 @pytest.mark.parametrize("w,dt,steps", [(1.0, 0.1, 200), (0.7653668647301796, 0.32, 320), (2.0, 0.5, 50)])
 def test_rk4_energy_ratio_matches_stepping(w, dt, steps):
     # Direct RK4 on one oscillator against E_n/E_0 = |R(i w dt)|^(2n); agreement to rounding.
-    force = oscillator(w)
-    x, v = np.array([[1.0]]), np.array([[0.3]])
-    e0 = 0.5 * (v[0, 0] ** 2 + w * w * x[0, 0] ** 2)
-    f, _ = force(x)
+    system = oscillator(w)
+    s = State(np.array([[1.0]]), np.array([[0.3]]))
+    e0 = 0.5 * (s.v[0, 0] ** 2 + w * w * s.x[0, 0] ** 2)
+    r = system.rates(s)
     for _ in range(steps):
-        x, v, f, pe = rk4_step(x, v, f, dt, np.ones((1, 1)), force)
-    measured = (0.5 * v[0, 0] ** 2 + pe) / e0
+        s, r = rk4_step(s, r, dt, system, np.ones((1, 1)))
+    measured = (0.5 * s.v[0, 0] ** 2 + r.pe) / e0
     expected = lt.rk4_energy_ratio([1.0], [0.3], np.array([[w * w]]), np.ones(1), dt, steps)
     assert measured == pytest.approx(float(expected), rel=1e-13)
 
@@ -44,14 +55,14 @@ def test_rk4_energy_ratio_matches_stepping(w, dt, steps):
 @pytest.mark.parametrize("w,dt", [(1.0, 0.1), (2.0, 0.9), (0.5, 1.5)])
 def test_verlet_conserves_shadow_energy(w, dt):
     # Velocity Verlet conserves K + Phi - dt^2/8 |F|^2/m exactly (to rounding) on a harmonic oscillator.
-    force = oscillator(w)
-    x, v = np.array([[1.0]]), np.array([[0.0]])
-    f, pe = force(x)
-    shadow0 = lt.verlet_shadow_energy(0.0, pe, f, np.ones(1), dt)
+    system = oscillator(w)
+    st = State(np.array([[1.0]]), np.array([[0.0]]))
+    r = system.rates(st)
+    shadow0 = lt.verlet_shadow_energy(0.0, r.pe, r.force, np.ones(1), dt)
     worst = 0.0
     for _ in range(500):
-        x, v, f, pe = verlet_step(x, v, f, dt, np.ones((1, 1)), force)
-        s = lt.verlet_shadow_energy(0.5 * v[0, 0] ** 2, pe, f, np.ones(1), dt)
+        st, r = verlet_step(st, r, dt, system, np.full((1, 1), 0.5 * dt))
+        s = lt.verlet_shadow_energy(0.5 * st.v[0, 0] ** 2, r.pe, r.force, np.ones(1), dt)
         worst = max(worst, abs(s - shadow0) / shadow0)
     assert worst < 1e-13
 
@@ -59,17 +70,17 @@ def test_verlet_conserves_shadow_energy(w, dt):
 def test_verlet_unstable_beyond_w_dt_2():
     # Linear stability of velocity Verlet: bounded for w dt < 2, exponential growth beyond.
     for dt, bounded in ((1.99, True), (2.01, False)):
-        force = oscillator(1.0)
-        x, v = np.array([[1.0]]), np.array([[0.0]])
-        f, _ = force(x)
+        system = oscillator(1.0)
+        st = State(np.array([[1.0]]), np.array([[0.0]]))
+        r = system.rates(st)
         for _ in range(300):
-            x, v, f, _ = verlet_step(x, v, f, dt, np.ones((1, 1)), force)
-        assert (abs(x[0, 0]) < 100) == bounded
+            st, r = verlet_step(st, r, dt, system, np.full((1, 1), 0.5 * dt))
+        assert (abs(st.x[0, 0]) < 100) == bounded
 
 
 def test_modal_energies_sum_to_total():
     # Normal-mode energies of a random state of the 8-chain add up to K + Phi.
-    from twoview.scenes.chain import stiffness_matrix
+    from twoview.physics.chain import stiffness_matrix
 
     rng = np.random.default_rng(1)
     k = stiffness_matrix(8, 1.3)

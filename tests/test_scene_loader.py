@@ -5,7 +5,8 @@ import pytest
 
 from twoview.errors import InputError
 from twoview.safe_text import check_name, check_title
-from twoview.scene.loader import builtin_scenes, load_scene, scene_to_toml
+from twoview.scene.loader import builtin_scenes, scene_to_toml
+from twoview.scenes import load_scene
 
 
 def test_builtin_scenes_include_chain():

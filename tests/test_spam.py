@@ -5,12 +5,13 @@ import numpy as np
 import pytest
 
 from twoview.compare import compare_runs
-from twoview.engines import run_scene
+from twoview.workflows.run import run_scene
 from twoview.engines.lammps.deck import write_deck
 from twoview.errors import EngineUnavailable, InputError
-from twoview.physics.spam import kernel_w, kernel_wfd, pressure
-from twoview.physics.lucy import lucy_fscalar, lucy_weight
-from twoview.scene.loader import load_scene
+from twoview.physics.kernels import kernel_w, kernel_wfd
+from twoview.physics.spam import pressure
+from twoview.physics.kernels import lucy_fscalar, lucy_weight
+from twoview.scenes import load_scene
 from twoview.trajio import iter_frames
 
 
@@ -90,15 +91,16 @@ def test_bad_smooth_particle_states(tmp_path):
         run_scene(load_scene("sph-gas", ["n=256", "h=0.5", "jitter=0"]), tmp_path / "lonely", "reference",
                   progress=False)
     # Negative internal energy is outside the ideal gas's range: the run stops as unstable, saying why.
-    from twoview.engines.reference.spam import SpamRates, SpamStateError
+    from twoview.engines.reference.system import System
+    from twoview.engines.reference.terms import SpamStateError, State
 
     scene = load_scene("sph-gas", ["n=256"])
-    rates = SpamRates(scene.interactions[0], scene.box, scene.particles.masses)
+    system = System(scene)
     p = scene.particles
     with pytest.raises(SpamStateError, match="internal energy must be >= 0"):
-        rates(p.positions, p.velocities, p.density, -p.energy)
+        system.rates(State(p.positions, p.velocities, p.density, -p.energy))
     with pytest.raises(SpamStateError, match="densities must be positive"):
-        rates(p.positions, p.velocities, np.zeros(p.n), p.energy)
+        system.rates(State(p.positions, p.velocities, np.zeros(p.n), p.energy))
 
 
 def test_spam_validations_pass(tmp_path):

@@ -7,8 +7,8 @@ import sys
 import pytest
 
 from twoview.compare import compare_to_dir
-from twoview.engines import run_scene
-from twoview.scene.loader import load_scene
+from twoview.workflows.run import run_scene
+from twoview.scenes import load_scene
 from twoview.workflows.timestep_study import fit_slope, run_study
 from twoview.workflows.validate import validate
 
@@ -57,14 +57,16 @@ def test_validate_chain_passes_and_reports(tmp_path):
 
 def test_validate_detects_a_wrong_expectation(tmp_path, monkeypatch):
     # The checks can fail: with the RK4 slope expected at 4 the report must say FAILED and the CLI exit 1.
+    import dataclasses
+
     from twoview.workflows import validate as v
 
     real = v.load_case
 
-    def wrong(builder):
-        case = real(builder)
-        case["checks"]["rk4_slope"]["expected"] = 4.0
-        return case
+    def wrong(path):
+        case = real(path)
+        checks = tuple(dataclasses.replace(c, expected=4.0) if c.name == "rk4_slope" else c for c in case.checks)
+        return dataclasses.replace(case, checks=checks)
 
     monkeypatch.setattr(v, "load_case", wrong)
     r = validate("chain", tmp_path / "w", progress=False)

@@ -75,7 +75,7 @@ def _scene_options(p: argparse.ArgumentParser, run_controls: bool = True) -> Non
                    help="override a scene parameter or setting (repeatable), e.g. --set mode=all --set title='...'")
     if run_controls:
         p.add_argument("--integrator", choices=("rk4", "verlet"), help="time integrator (default: the scene's; "
-                       "the lammps engine uses verlet)")
+                       "the lammps engine runs an rk4 scene with verlet, and says so)")
         p.add_argument("--dt", type=_positive_float, help="timestep")
         g = p.add_mutually_exclusive_group()
         g.add_argument("--time", type=_positive_float, help="duration (steps = round(time/dt))")
@@ -234,23 +234,25 @@ def build_parser() -> Parser:
     return top
 
 
-def _overrides(args, integrator=None) -> dict:
-    return {"integrator": integrator if integrator is not None else args.integrator, "dt": args.dt,
+def _overrides(args) -> dict:
+    return {"integrator": args.integrator, "dt": args.dt,
             "time": args.time, "steps": args.steps, "thermo_every": args.thermo_every,
             "dump_every": args.dump_every}
 
 
-def _lammps_integrator(args, scene_integrator: str) -> str | None:
-    """The lammps engine runs Verlet: say so when the scene asked for rk4 and --integrator was not given."""
-    if args.integrator is None and scene_integrator == "rk4":
-        print("twoview: note: the scene's integrator is rk4; the lammps engine integrates with velocity Verlet "
-              "(fix nve), so this run uses verlet", file=sys.stderr)
-        return "verlet"
-    return None
+def _fixed(args) -> tuple[str, ...]:
+    """The run settings the user gave explicitly (an engine's policy leaves them alone)."""
+    keys = {a.split("=", 1)[0].strip().rpartition(".")[2] for a in getattr(args, "sets", [])}
+    return ("integrator",) if getattr(args, "integrator", None) is not None or "integrator" in keys else ()
+
+
+def _notes(notes) -> None:
+    for note in notes or ():
+        print(f"twoview: note: {note}", file=sys.stderr)
 
 
 def cmd_scenes(args) -> int:
-    from .scene.loader import builtin_scenes, load_scene
+    from .scenes import builtin_scenes, load_scene
 
     for name in builtin_scenes():
         s = load_scene(name)
@@ -259,26 +261,22 @@ def cmd_scenes(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from .scene.loader import load_scene, scene_to_toml
+    from .scene.loader import scene_to_toml
+    from .scenes import load_scene
 
     print(scene_to_toml(load_scene(args.scene, args.sets, _overrides(args))), end="")
     return 0
-
-
-def _load_for_lammps(args):
-    from .scene.loader import load_scene
-
-    scene = load_scene(args.scene, args.sets, _overrides(args))
-    forced = _lammps_integrator(args, scene.run.integrator)
-    return load_scene(args.scene, args.sets, _overrides(args, forced)) if forced else scene
 
 
 def cmd_deck(args) -> int:
     from .engines.lammps.deck import write_deck
     from .rundir import staged
     from .scene.loader import scene_to_toml
+    from .scenes import load_scene
+    from .workflows.run import prepare
 
-    scene = _load_for_lammps(args)
+    scene, notes = prepare(load_scene(args.scene, args.sets, _overrides(args)), "lammps", _fixed(args))
+    _notes(notes)
     deck = write_deck(scene)
     with staged(args.out) as stage:
         deck.write(stage)
@@ -288,15 +286,16 @@ def cmd_deck(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .engines import run_scene
     from .rundir import check_output_dir
-    from .scene.loader import load_scene
+    from .scenes import load_scene
+    from .workflows.run import run_scene
 
     if args.np > 1 and args.engine != "lammps":
         raise InputError("--np applies to the lammps engine only; the reference engine runs on one core")
     check_output_dir(args.out)
-    scene = _load_for_lammps(args) if args.engine == "lammps" else load_scene(args.scene, args.sets, _overrides(args))
-    s = run_scene(scene, args.out, args.engine, np_ranks=args.np, progress=not args.quiet)
+    scene = load_scene(args.scene, args.sets, _overrides(args))
+    s = run_scene(scene, args.out, args.engine, ranks=args.np, progress=not args.quiet, fixed=_fixed(args))
+    _notes(s.get("notes"))
     e = s["energy"]
     fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
     print(f"{s['scene']} on {s['engine']}/{s['integrator']}: {s['steps_completed']} of {s['steps']} steps of "
@@ -356,22 +355,10 @@ def cmd_validate(args) -> int:
         print(f"twoview: note: {r['scene']} has no --quick variant; the full validation ran", file=sys.stderr)
     for c in r["checks"]:
         if not c["passed"]:
-            print(f"FAILED {c['name']}: {c['value']} (expected {c['expected']} +- {c['tolerance']})")
+            print(f"FAILED {c['name']}: {c['value']} (passes when {c['condition']})")
     print(f"{r['scene']}: {r['n_checks'] - r['n_failed']} of {r['n_checks']} checks passed -> "
           f"{args.out}/report.html")
     return 0 if r["passed"] else 1
-
-
-def _scene_h(run_dir, given):
-    """The weight-function range: --h, else the run's scene parameter h, else 3."""
-    import tomllib
-
-    if given is not None:
-        return given
-    try:
-        return float(tomllib.loads((Path(run_dir) / "scene.toml").read_text())["parameters"]["h"])
-    except (OSError, KeyError, ValueError, tomllib.TOMLDecodeError):
-        return 3.0
 
 
 def cmd_stability(args) -> int:
@@ -421,18 +408,18 @@ def cmd_sizes(args) -> int:
 
 
 def cmd_fields(args) -> int:
-    from .workflows.analysis import fields_workflow
+    from .workflows.analysis import fields_workflow, run_h
 
-    r = fields_workflow(args.run_dir, args.out, grid=args.grid, times=args.times, h=_scene_h(args.run_dir, args.h))
+    r = fields_workflow(args.run_dir, args.out, grid=args.grid, times=args.times, h=run_h(args.run_dir, args.h))
     print(f"fields on a {args.grid} x {args.grid} grid at t = "
           f"{', '.join(f'{t:g}' for t in r.get('times_used', []))} -> {args.out}/fields.npz, {args.out}/fig6.png")
     return 0
 
 
 def cmd_entropy(args) -> int:
-    from .workflows.analysis import entropy_workflow
+    from .workflows.analysis import entropy_workflow, run_h
 
-    r = entropy_workflow(args.run_dir, args.out, h=_scene_h(args.run_dir, args.h), every=args.every)
+    r = entropy_workflow(args.run_dir, args.out, h=run_h(args.run_dir, args.h), every=args.every)
     print("entropy increase S(t_end)/Nk - S(0)/Nk: " + ", ".join(
         f"{k} {v:.4f}" for k, v in r["final_delta"].items()) + f" -> {args.out}/entropy.png")
     return 0

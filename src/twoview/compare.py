@@ -15,7 +15,8 @@ import numpy as np
 from .errors import InputError
 from .plotting import comparison_figure
 from .rundir import read_summary, read_thermo, staged, write_json
-from .trajio import iter_frames
+from .space import minimum_image
+from .trajio import VECTOR_COLUMNS, iter_frames
 
 PRECISION_NOTE = ("trajectories read by twoview's float64 dump reader: MDAnalysis returns float32 positions "
                   "(error ~4e-6 at |x| ~ 64), too coarse for step-for-step comparison")
@@ -27,7 +28,9 @@ def _key(step: int, dt: float) -> int:
 
 
 def frame_differences(path_a: Path, dt_a: float, path_b: Path, dt_b: float):
-    """Yield (time, max |dx|, max |dv|) over frames present in both trajectories."""
+    """Yield (time, max |dx|, max |dv|, {column: max |d column|}) over frames present in both trajectories.
+
+    The columns are the per-particle columns both dumps carry beyond id, type, x, v (e.g. rho, e)."""
     fb_iter = iter_frames(path_b)
     fb = next(fb_iter, None)
     for fa in iter_frames(path_a):
@@ -40,14 +43,12 @@ def frame_differences(path_a: Path, dt_a: float, path_b: Path, dt_b: float):
             continue
         if not np.array_equal(fa.ids, fb.ids):
             raise InputError("the two trajectories hold different particle ids")
-        d = fa.x - fb.x
-        lengths = fa.hi - fa.lo
-        for k in range(3):
-            if fa.periodic[k]:
-                d[:, k] -= lengths[k] * np.round(d[:, k] / lengths[k])
+        d = minimum_image(fa.x - fb.x, fa.hi - fa.lo, fa.periodic)
         dx = float(np.max(np.linalg.norm(d, axis=1))) if len(d) else 0.0
         dv = float(np.max(np.linalg.norm(fa.v - fb.v, axis=1))) if len(d) else 0.0
-        yield fa.step * dt_a, dx, dv
+        extra = sorted((set(fa.columns) & set(fb.columns)) - set(VECTOR_COLUMNS))
+        cols = {k: float(np.max(np.abs(fa.columns[k] - fb.columns[k]))) if len(d) else 0.0 for k in extra}
+        yield fa.step * dt_a, dx, dv, cols
 
 
 def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
@@ -65,7 +66,8 @@ def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
     de = np.abs(ta["etotal"][ia] - tb["etotal"][ib])
     scale = abs(sa["energy"]["scale"] or 1.0)
     rows = list(frame_differences(dir_a / "traj.dump", sa["dt"], dir_b / "traj.dump", sb["dt"]))
-    t, dx, dv = (np.array(c) for c in zip(*rows)) if rows else (np.zeros(0),) * 3
+    t, dx, dv = (np.array([r[k] for r in rows]) for k in range(3))
+    columns = {k: max(r[3][k] for r in rows) for k in rows[0][3]} if rows else {}
     series = {"frame_time": t, "position_difference": dx, "velocity_difference": dv,
               "thermo_time": ta["time"][ia], "energy_difference": de}
     record = {
@@ -77,6 +79,7 @@ def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
         "max_velocity_difference": float(dv.max()) if dv.size else None,
         "max_energy_difference": float(de.max()) if de.size else None,
         "max_energy_rel_difference": float(de.max() / scale) if de.size else None,
+        "max_column_difference": columns,
         "n_frames_compared": int(len(rows)),
         "n_thermo_rows_compared": int(len(common)),
         "precision": PRECISION_NOTE,

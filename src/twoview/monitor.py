@@ -61,8 +61,26 @@ def check_energy(step: int, etotal: float, e0: float, scale: float, dt: float) -
     if not math.isfinite(etotal):
         return (f"the total energy became non-finite at step {step}: the integration is unstable; "
                 f"try a smaller dt (now {dt:g})")
-    jump = abs(etotal - e0) / scale
+    jump = abs(relative_energy_error(etotal, e0, scale))
     if jump > ENERGY_JUMP_BOUND:
         return (f"the total energy changed by {jump:.3g} of its scale by step {step} (bound {ENERGY_JUMP_BOUND:g}): "
                 f"the integration is unstable; try a smaller dt (now {dt:g})")
+    return None
+
+
+def relative_energy_error(etotal, e0: float, scale: float):
+    """(E - E0) / scale: the relative energy error of every report and watch (scale from :func:`energy_scale`)."""
+    return (etotal - e0) / scale
+
+
+def first_bad_row(thermo: dict, dt: float) -> str | None:
+    """The message for the first thermo row that is non-finite or beyond the energy bound (None: all fine)."""
+    if len(thermo["etotal"]) == 0:
+        return None
+    e0 = float(thermo["etotal"][0])
+    scale = energy_scale(e0, thermo["ke"][0], thermo["pe"][0])
+    for step, e in zip(thermo["step"], thermo["etotal"]):
+        bad = check_energy(int(step), float(e), e0, scale, dt)
+        if bad:
+            return bad
     return None

@@ -1,4 +1,4 @@
-"""Cell-list neighbour search: the O(N) pair search shared by the reference engine, the scene builders and analysis.
+"""Neighbour search: the O(N) pair search and the Verlet list shared by the reference engine, builders and analysis.
 
 Pair forces with a finite range only need the pairs closer than the cutoff
 ``rc``.  Space is cut into cells no smaller than ``rc`` along every axis, so
@@ -8,6 +8,8 @@ O(N^2) of checking every pair.
 """
 
 import numpy as np
+
+from .space import image_shift, minimum_image
 
 # Cells are made this much (relative) wider than the cutoff, so that the
 # rounding of a position lying exactly on a cell boundary can never put two
@@ -113,7 +115,6 @@ def pairs_within(x, lo, hi, periodic, cutoff):
     xs, cs = x[order], cell[order]
     counts = np.bincount(lin, minlength=int(ncell.prod()))
     start = np.cumsum(counts) - counts
-    per_axes = np.flatnonzero(periodic)
 
     # Sources go in blocks of cell-sorted particles, so that the candidate
     # arrays stay cache-sized (a loop over N / _BLOCK blocks, not particles).
@@ -134,8 +135,7 @@ def pairs_within(x, lo, hi, periodic, cutoff):
             keep = i < j  # each unordered pair once (offsets reach distinct cells)
             a, b, i, j = a[keep], b[keep], i[keep], j[keep]
             dvec = xs[a] - xs[b]  # = x[i] - x[j], then minimum image
-            for ax in per_axes:
-                dvec[:, ax] -= box[ax] * np.round(dvec[:, ax] / box[ax])
+            minimum_image(dvec, box, periodic, out=dvec)
             r = np.sqrt(np.sum(dvec * dvec, axis=1))
             near = r < cutoff
             out.append((i[near], j[near], dvec[near], r[near]))
@@ -168,8 +168,53 @@ def _pairs_kdtree(x, lo, box, periodic: bool, cutoff: float):
     srt = np.argsort(i * n + j)
     i, j = i[srt], j[srt]
     dvec = x[i] - x[j]
-    if periodic:
-        dvec -= box * np.round(dvec / box)
+    minimum_image(dvec, box, (periodic,) * d, out=dvec)
     r = np.sqrt(np.sum(dvec * dvec, axis=1))
     keep = r < cutoff  # the tree's distance and ours may differ in the last bit
     return i[keep], j[keep], dvec[keep], r[keep]
+
+
+class VerletList:
+    """Pairs closer than ``cutoff + skin``, rebuilt when a particle has moved more than skin/2 since the last build.
+
+    So no pair inside ``cutoff`` is ever missed between builds.  Each listed
+    pair (``i < j``, sorted) keeps the periodic image it had at the build:
+    ``shift`` (M, d) is subtracted from ``x[i] - x[j]`` until the next build.
+    The skin defaults to 0.3 cutoff and shrinks where a periodic box is too
+    short for it.  ``builds`` counts the builds.  One class for every pair
+    sum of the reference engine (pair potentials and smooth particles).
+    """
+
+    def __init__(self, lo, hi, periodic, cutoff: float, skin: float | None = None):
+        self.lo, self.hi = np.asarray(lo, float), np.asarray(hi, float)
+        self.lengths = self.hi - self.lo
+        self.periodic = tuple(bool(p) for p in periodic)
+        self.cutoff = float(cutoff)
+        self.skin = 0.3 * self.cutoff if skin is None else float(skin)
+        for k, per in enumerate(self.periodic):
+            if per and self.lengths[k] < 2.0 * (self.cutoff + self.skin):
+                self.skin = max(0.0, 0.5 * self.lengths[k] - self.cutoff) * 0.999
+        self.x_built = None
+        self.builds = 0
+
+    def update(self, x: np.ndarray) -> bool:
+        """Rebuild if needed for positions ``x`` (N, d); True if it did."""
+        if self.x_built is not None and self.x_built.shape == x.shape and (
+                not len(x) or np.max(np.sum((x - self.x_built) ** 2, axis=1)) <= (0.5 * self.skin) ** 2):
+            return False
+        i, j, _, _ = pairs_within(x, self.lo, self.hi, self.periodic, self.cutoff + self.skin)
+        self.i, self.j = i, j
+        self.shift = image_shift(x[i] - x[j], self.lengths, self.periodic)
+        self.shift_columns = [np.ascontiguousarray(self.shift[:, a]) if self.periodic[a] else None
+                              for a in range(x.shape[1])]
+        self.x_built = x.copy()
+        self.builds += 1
+        return True
+
+    def within_cutoff(self, x: np.ndarray):
+        """(i, j, d (M, d) = x_i - x_j by the listed image, r2 (M,)) for the pairs closer than the cutoff."""
+        self.update(x)
+        d = x[self.i] - x[self.j] - self.shift
+        r2 = np.sum(d * d, axis=1)
+        near = r2 < self.cutoff * self.cutoff
+        return self.i[near], self.j[near], d[near], r2[near]

@@ -20,8 +20,9 @@ def render_html(record: dict, figures: list[tuple[str, Path]], notes: list[str],
     rows = []
     for c in record["checks"]:
         cls = "ok" if c["passed"] else "bad"
+        expected = ", ".join(_fmt(x) for x in c["expected"]) if isinstance(c["expected"], list) else _fmt(c["expected"])
         rows.append(f"<tr class='{cls}'><td>{e(c['name'])}</td><td>{_fmt(c['value'])}</td>"
-                    f"<td>{_fmt(c['expected'])}</td><td>{_fmt(c['tolerance'])}</td>"
+                    f"<td>{expected}</td><td>{e(c.get('condition', ''))}</td>"
                     f"<td>{'yes' if c['passed'] else 'NO'}</td><td class='src'>{e(c['source'])}"
                     f"{('<br><i>' + e(c['note']) + '</i>') if c.get('note') else ''}</td></tr>")
     figs = []
@@ -48,7 +49,7 @@ figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }} figcaption {{ font-size
 <p class="verdict">{e(verdict)}</p>
 <p>Scene <b>{e(record['scene'])}</b>. Versions: {versions}.</p>
 <h2>Checks</h2>
-<table><tr><th>check</th><th>value</th><th>expected</th><th>tolerance</th><th>passed</th><th>source</th></tr>
+<table><tr><th>check</th><th>value</th><th>expected</th><th>passes when</th><th>passed</th><th>source</th></tr>
 {''.join(rows)}</table>
 <h2>Notes</h2><ul>{info}</ul>
 {advice_html}

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError, ReadError
-from .monitor import energy_scale
+from .monitor import energy_scale, relative_energy_error
 
 THERMO_COLUMNS = ("step", "time", "ke", "pe", "etotal")
 RUN_FILES = ("summary.json", "thermo.csv", "traj.dump", "scene.toml")
@@ -57,6 +57,14 @@ def staged(path: str | Path):
     stage.rename(path)
 
 
+def output_steps(steps: int, every: int) -> np.ndarray:
+    """Steps at which an engine writes output: 0, every, 2 every, ..., and always the last step."""
+    out = list(range(0, steps + 1, every))
+    if out[-1] != steps:
+        out.append(steps)
+    return np.array(out)
+
+
 def format_thermo_row(step: int, time: float, ke: float, pe: float) -> str:
     """One thermo.csv row exactly as the LAMMPS deck prints it (``%.17g``)."""
     return f"{int(step)},{time:.17g},{ke:.17g},{pe:.17g},{ke + pe:.17g}\n"
@@ -84,6 +92,31 @@ def read_thermo(run_dir: str | Path) -> dict[str, np.ndarray]:
     return cols
 
 
+def thermo_first_row(run_dir: str | Path) -> tuple[float, float, float]:
+    """(E0, K0, Phi0) from the first data row of a thermo.csv being written."""
+    with open(Path(run_dir) / "thermo.csv") as fh:
+        fh.readline()
+        row = fh.readline().split(",")
+    try:
+        _, _, ke, pe, et = (float(t) for t in row[:5])
+    except ValueError:
+        raise ReadError(f"{Path(run_dir) / 'thermo.csv'}: malformed first row {','.join(row)!r}") from None
+    return et, ke, pe
+
+
+def thermo_last_step(run_dir: str | Path) -> int:
+    """The step of the last complete row of a thermo.csv being written (0 if none yet); for progress display."""
+    try:
+        with open(Path(run_dir) / "thermo.csv", "rb") as fh:
+            fh.seek(0, 2)
+            size = fh.tell()
+            fh.seek(max(0, size - 400))
+            lines = fh.read().decode(errors="replace").strip().splitlines()
+        return int(lines[-1].split(",")[0]) if len(lines) > 1 else 0
+    except (OSError, ValueError, IndexError):
+        return 0
+
+
 def read_summary(run_dir: str | Path) -> dict:
     path = Path(run_dir) / "summary.json"
     if not path.is_file():
@@ -97,21 +130,22 @@ def read_summary(run_dir: str | Path) -> dict:
 def energy_record(thermo: dict) -> dict:
     """initial, final, final_rel_error, max_abs_rel_error of the total energy.
 
-    Errors are relative to max(|E0|, |K0| + |Phi0|) (equal to |E0| whenever
-    K and Phi are both non-negative, as for the chain).
+    Errors are relative to max(|E0|, |K0| + |Phi0|) (twoview.monitor.energy_scale;
+    equal to |E0| whenever K and Phi are both non-negative, as for the chain),
+    the one denominator of every energy error twoview reports or watches.
     """
     e = thermo["etotal"]
     if len(e) == 0:
         return {"initial": None, "final": None, "final_rel_error": None, "max_abs_rel_error": None}
     scale = energy_scale(e[0], thermo["ke"][0], thermo["pe"][0])
     finite = np.isfinite(e)
-    rel = (e[finite] - e[0]) / scale
+    rel = relative_energy_error(e[finite], e[0], scale)
     return {
         "initial": float(e[0]),
         "final": float(e[-1]),
         "final_step": int(thermo["step"][-1]),
         "scale": float(scale),
-        "final_rel_error": float((e[-1] - e[0]) / scale),
+        "final_rel_error": float(relative_energy_error(e[-1], e[0], scale)),
         "max_abs_rel_error": float(np.max(np.abs(rel))) if rel.size else None,
     }
 

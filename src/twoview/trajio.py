@@ -22,6 +22,7 @@ import numpy as np
 from .errors import ReadError
 
 COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz")
+VECTOR_COLUMNS = ("x", "y", "z", "vx", "vy", "vz")
 
 
 @dataclass
@@ -102,6 +103,35 @@ def iter_frames(path: str | Path) -> Iterator[Frame]:
             last_step = step
             yield Frame(step, periodic, bounds[:, 0], bounds[:, 1], cols.pop("id").astype(np.int64),
                         cols.pop("type", np.ones(n)).astype(np.int64), cols)
+
+
+def frame_steps(path: str | Path) -> np.ndarray:
+    """The TIMESTEP of every frame (int64 array), read from the frame headers without parsing the atom rows.
+
+    Each frame is ITEM: TIMESTEP, the step, ITEM: NUMBER OF ATOMS, n, ITEM: BOX BOUNDS and its three lines,
+    ITEM: ATOMS and n rows; the count n is read from every frame."""
+    path = Path(path)
+    if not path.is_file():
+        raise ReadError(f"trajectory {str(path)!r} does not exist")
+    steps = []
+    with path.open() as fh:
+        while True:
+            head = fh.readline()
+            if not head:
+                break
+            if not head.startswith("ITEM: TIMESTEP"):
+                raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {head.strip()[:40]!r}")
+            try:
+                steps.append(int(fh.readline()))
+                if not fh.readline().startswith("ITEM: NUMBER OF ATOMS"):
+                    raise ValueError("no NUMBER OF ATOMS line")
+                n = int(fh.readline())
+            except ValueError as err:
+                raise ReadError(f"{path}: malformed frame header ({err})") from None
+            for _ in range(n + 5):  # BOX BOUNDS and its 3 lines, ATOMS, n rows
+                if not fh.readline():
+                    raise ReadError(f"{path}: frame at step {steps[-1]} is truncated")
+    return np.asarray(steps, dtype=np.int64)
 
 
 def last_frame(path: str | Path) -> Frame:

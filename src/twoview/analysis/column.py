@@ -17,7 +17,8 @@ import numpy as np
 
 from ..neighbors import pairs_within
 from ..physics.column import lattice_sound_speed
-from ..physics.lucy import lucy_weight
+from ..physics.kernels import lucy_weight
+from ..trajio import iter_frames
 
 
 def density_profile(x: np.ndarray, width: float, dy: float = 1.0):
@@ -79,8 +80,6 @@ def evaporated(x: np.ndarray, bond: float = 1.5) -> int:
 
 def column_series(scene, run_dir) -> dict:
     """Height at the release and, over the collapse, half-width, voids and evaporation per frame."""
-    from ..trajio import iter_frames
-
     run_dir = Path(run_dir)
     release = scene.control("lateral_release")
     at = release.at_step if release else scene.run.steps

@@ -31,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, ReadError
+from ..errors import InputError
 from .fields import cell_fields, particle_fields
+from .frames import dump_geometry, run_masses, stream_frames
 
 
 def _particle_estimates(f: dict) -> dict:
@@ -89,72 +90,6 @@ def frame_entropies(x, v, masses, lo, hi, h: float) -> dict:
     return out
 
 
-def run_masses(run_dir: str | Path, n: int, masses=None) -> np.ndarray:
-    """Particle masses (n,) in id order: ``masses`` if given, else the run's scene.toml, else 1 if it has none."""
-    run_dir = Path(run_dir)
-    if masses is None:
-        from ..scene.loader import load_scene
-
-        try:
-            masses = load_scene(str(run_dir / "scene.toml")).particles.masses
-        except InputError:
-            if (run_dir / "scene.toml").exists():
-                raise
-            masses = 1.0
-    try:
-        return np.broadcast_to(np.asarray(masses, float), (n,)).copy()
-    except ValueError:
-        raise InputError(f"{np.size(masses)} masses given for a trajectory of {n} particles") from None
-
-
-def dump_geometry(path: Path) -> dict:
-    """Box of the first frame, read in float64 from the dump header: lo, hi (3,), periodic (3,)."""
-    from ..trajio import iter_frames
-
-    frames = iter_frames(path)
-    try:
-        first = next(frames, None)
-    finally:
-        frames.close()
-    if first is None:
-        raise ReadError(f"trajectory {str(path)!r} holds no frame")
-    if not (first.periodic[0] and first.periodic[1]):
-        raise InputError(f"{path}: field analysis needs a box periodic in x and y")
-    z = first.columns.get("z")
-    if z is not None and z.size and np.ptp(z) > 0:
-        raise InputError(f"{path}: field analysis is two-dimensional, but particles have different z")
-    return {"lo": first.lo, "hi": first.hi, "periodic": first.periodic, "n": first.ids.size}
-
-
-def stream_frames(run_dir: str | Path, frames=None, every: int = 1):
-    """Yield (frame index, time, x (N, 2), v (N, 2)) float64, id order, read one at a time by MDAnalysis.
-
-    ``frames``: frame indices to read (default all, ``every``-th).  Positions
-    come back from MDAnalysis as float32 in a box shifted to start at 0; the
-    dump's lower bounds are added back (float32 resolution, ~1e-5 at |x| ~ 100).
-    """
-    from ..rundir import read_summary
-    from ..trajio import open_universe
-
-    run_dir = Path(run_dir)
-    dt = float(read_summary(run_dir)["dt"])
-    path = run_dir / "traj.dump"
-    geo = dump_geometry(path)
-    u = open_universe(path, dt)
-    order = np.argsort(u.atoms.ids, kind="stable")
-    lo = geo["lo"][:2]
-    every = int(every)
-    if every < 1:
-        raise InputError(f"every must be a positive integer; got {every}")
-    trajectory = u.trajectory[::every] if frames is None else u.trajectory[list(frames)]
-    for ts in trajectory:
-        if not ts.has_velocities:
-            raise ReadError(f"{path}: frame {ts.frame} has no velocities (vx vy vz columns)")
-        x = ts.positions[order, :2].astype(np.float64) + lo
-        v = ts.velocities[order, :2].astype(np.float64)
-        yield ts.frame, float(ts.time), x, v
-
-
 def entropy_series(run_dir: str | Path, h: float, every: int = 1, masses=None) -> dict:
     """S/N of the three estimators at every ``every``-th frame of ``run_dir/traj.dump``.
 
@@ -167,7 +102,7 @@ def entropy_series(run_dir: str | Path, h: float, every: int = 1, masses=None) -
     """
     run_dir = Path(run_dir)
     geo = dump_geometry(run_dir / "traj.dump")
-    m = run_masses(run_dir, geo["n"], masses)
+    m = run_masses(run_dir, geo["types"], masses)
     lo, hi = geo["lo"][:2], geo["hi"][:2]
     keys = ("particle", "cell", "total_ke", "isolated", "mean_temperature")
     out = {k: [] for k in ("frame", "time", *keys)}

@@ -29,11 +29,14 @@ density is 0 and the averages (velocity, K, T) are NaN.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from ..neighbors import pairs_within
 from ..errors import InputError
-from ..physics.lucy import lucy_weight
+from ..neighbors import pairs_within
+from ..physics.kernels import lucy_weight
+from .frames import dump_geometry, frame_times, pick_frames, run_masses, stream_frames
 
 
 def _check(x, v, masses, lo, hi, h=None):
@@ -201,3 +204,25 @@ def cell_fields(x, v, masses, lo, hi, cells) -> dict:
             "temperature": temperature,
             "xc": lo[0] + (np.arange(c[0]) + 0.5) * box[0] / c[0],
             "yc": lo[1] + (np.arange(c[1]) + 0.5) * box[1] / c[1]}
+
+
+def fields_at_times(run_dir, grid: int = 64, times=None, h: float = 3.0) -> dict:
+    """:func:`grid_fields` of a run directory at the frames nearest ``times`` (default: 5 evenly spread).
+
+    Returns ``frames`` (the frame index per requested time), ``times`` (the frames' times), ``fields`` (frame
+    index -> grid_fields record), ``kinetic_energy`` (frame index -> the exact total K of the frame),
+    ``masses`` (N,), ``lo``, ``hi`` (2,), ``n`` and ``frames_in_trajectory``.
+    """
+    run_dir = Path(run_dir)
+    geo = dump_geometry(run_dir / "traj.dump")
+    masses = run_masses(run_dir, geo["types"])
+    all_times = frame_times(run_dir)
+    picked = pick_frames(all_times, times)
+    fields, kinetic, used = {}, {}, {}
+    for frame, t, x, v in stream_frames(run_dir, frames=sorted(set(picked))):
+        fields[frame] = grid_fields(x, v, masses, geo["lo"][:2], geo["hi"][:2], grid, h)
+        kinetic[frame] = float(np.sum(0.5 * masses * np.sum(v * v, axis=1)))
+        used[frame] = t
+    return {"frames": picked, "times": np.array([used[f] for f in picked]), "fields": fields,
+            "kinetic_energy": kinetic, "masses": masses, "lo": geo["lo"][:2], "hi": geo["hi"][:2], "n": geo["n"],
+            "frames_in_trajectory": int(all_times.size)}

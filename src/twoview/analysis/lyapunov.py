@@ -13,7 +13,10 @@ import numpy as np
 
 
 def growth_rate(t, d, lo: float = 1e-11, hi: float = 1e-3) -> dict | None:
-    """Fit ln d = a + lambda t on lo <= d <= hi.  Returns {rate, window, points, r2} or None if < 3 points."""
+    """Fit ln d = a + lambda t on lo <= d <= hi.
+
+    Returns {rate, window, points, r2, decades (the span of d over the window, in powers of ten), lo, hi},
+    or None if fewer than 3 points lie in the window."""
     t, d = np.asarray(t, float), np.asarray(d, float)
     use = np.isfinite(d) & (d >= lo) & (d <= hi)
     if use.sum() < 3:
@@ -32,7 +35,7 @@ def growth_rate(t, d, lo: float = 1e-11, hi: float = 1e-3) -> dict | None:
     resid = y - (intercept + rate * t[sel])
     r2 = 1.0 - float(np.sum(resid**2) / np.sum((y - y.mean()) ** 2)) if np.ptp(y) > 0 else 0.0
     return {"rate": float(rate), "window": [float(t[sel[0]]), float(t[sel[-1]])], "points": int(sel.size),
-            "r2": r2, "lo": lo, "hi": hi}
+            "r2": r2, "decades": float(np.ptp(y) / np.log(10.0)), "lo": lo, "hi": hi}
 
 
 def doubling_time(rate: float) -> float:

@@ -11,7 +11,12 @@ It starts above 0 only through cells on the quadrant boundaries.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+from ..rundir import read_summary
+from ..trajio import iter_frames
 
 
 def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses=None) -> float:
@@ -33,11 +38,6 @@ def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses
 
 def interpenetration_series(run_dir, h: float) -> dict:
     """I(t) over the frames of a run (float64 reader, one frame in memory), with the types from the dump."""
-    from pathlib import Path
-
-    from ..rundir import read_summary
-    from ..trajio import iter_frames
-
     run_dir = Path(run_dir)
     dt = float(read_summary(run_dir)["dt"])
     t, values, last = [], [], None

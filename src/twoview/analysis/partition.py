@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, ReadError
+from ..errors import ReadError
 from ..rundir import read_summary, read_thermo
+from .series import PLATEAU_TAIL, plateau, plateau_window
 
 # The expanded (final) state at the top level; the compressed start under "initial".
 MEAN_FIELD = {
@@ -25,7 +26,7 @@ MEAN_FIELD = {
 }
 
 
-def energy_partition(run_dir: str | Path, tail: float = 0.25) -> dict:
+def energy_partition(run_dir: str | Path, tail: float = PLATEAU_TAIL) -> dict:
     """K/N and Phi/N against time, and their plateau over the last ``tail`` of the run.
 
     Returns ``time``, ``ke_per_particle``, ``pe_per_particle``,
@@ -35,9 +36,6 @@ def energy_partition(run_dir: str | Path, tail: float = 0.25) -> dict:
     ``time >= t_first + (1 - tail) (t_last - t_first)``; ``mean_field``
     (:data:`MEAN_FIELD`) for comparison.
     """
-    tail = float(tail)
-    if not 0.0 < tail <= 1.0:
-        raise InputError(f"tail must be a fraction in (0, 1]; got {tail:g}")
     summary = read_summary(run_dir)
     thermo = read_thermo(run_dir)
     try:
@@ -46,20 +44,21 @@ def energy_partition(run_dir: str | Path, tail: float = 0.25) -> dict:
         raise ReadError(f"{Path(run_dir) / 'summary.json'} lacks a valid n_particles") from None
     if n < 1:
         raise ReadError(f"{Path(run_dir) / 'summary.json'}: n_particles = {n}")
+    return partition_from_thermo(thermo, n, tail)
+
+
+def partition_from_thermo(thermo: dict, n: int, tail: float = PLATEAU_TAIL) -> dict:
+    """:func:`energy_partition` of thermo columns for ``n`` particles."""
     t = thermo["time"]
     if t.size == 0:
-        raise ReadError(f"{Path(run_dir) / 'thermo.csv'} has no rows")
+        raise ReadError("thermo.csv has no rows")
     ke, pe = thermo["ke"] / n, thermo["pe"] / n
-    t0 = t[0] + (1.0 - tail) * (t[-1] - t[0])
-    win = t >= t0
-
-    def stats(a):
-        return {"mean": float(np.mean(a[win])), "std": float(np.std(a[win]))}
-
+    win = plateau_window(t, tail)  # checks the tail first
+    series = {"ke_per_particle": ke, "pe_per_particle": pe, "e_per_particle": ke + pe}
+    pl = {k: plateau(t, v, tail) for k, v in series.items()}
     return {
-        "time": t, "ke_per_particle": ke, "pe_per_particle": pe, "e_per_particle": ke + pe,
-        "n_particles": n, "tail": tail,
-        "plateau": {"ke_per_particle": stats(ke), "pe_per_particle": stats(pe), "e_per_particle": stats(ke + pe),
+        "time": t, **series, "n_particles": n, "tail": float(tail),
+        "plateau": {**{k: {"mean": v["mean"], "std": v["std"]} for k, v in pl.items()},
                     "window": [float(t[win][0]), float(t[-1])], "rows": int(win.sum())},
         "mean_field": MEAN_FIELD,
     }

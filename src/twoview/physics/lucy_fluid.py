@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.special import j0
 
-from .lucy import lucy_weight
+from .kernels import lucy_weight
 
 
 def lucy_fourier(k, h: float, nodes: int = 400) -> np.ndarray:
@@ -60,3 +60,8 @@ def rpa_partition(rho: float, energy_per_particle: float, h: float) -> dict:
 def mean_field_partition(rho: float, energy_per_particle: float) -> dict:
     """Hoover's mean-field values: Phi/N = rho/2, K/N = E/N - rho/2."""
     return {"ke_per_particle": energy_per_particle - rho / 2.0, "pe_per_particle": rho / 2.0}
+
+
+def expanded_rpa_partition(rho0: float, energy_per_particle: float, h: float) -> dict:
+    """The RPA partition after Hoover's fourfold free expansion: density rho0/4 at the same E/N."""
+    return rpa_partition(rho0 / 4.0, energy_per_particle, h)

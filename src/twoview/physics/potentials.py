@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lucy import lucy_constant, lucy_fscalar, lucy_lepton, lucy_weight
+from .kernels import lucy_fscalar, lucy_lepton, lucy_rsq, lucy_weight
 
 
 @dataclass(frozen=True)
@@ -42,24 +42,8 @@ class Lucy:
         return lucy_lepton(self.h, self.dim)
 
     def evaluate_rsq(self, r2: np.ndarray) -> tuple[np.ndarray, float]:
-        """(fscalar (M,), total energy) for squared distances r2 (M,); pairs beyond h give 0.
-
-        The same formula as ``fscalar``/``energy``, arranged for speed:
-        s = r/h, t = max(1 - s, 0), fscalar = 12 C/h^2 t^2, phi = C (1 + 3 s) t^3.
-        """
-        c = lucy_constant(self.h, self.dim)
-        s = np.sqrt(r2)
-        s *= 1.0 / self.h
-        t = 1.0 - s
-        np.maximum(t, 0.0, out=t)
-        fs = t * t
-        s *= 3.0
-        s += 1.0
-        s *= t
-        s *= fs  # (1 + 3s) t^3; np.dot would call multithreaded BLAS
-        energy = c * float(s.sum())
-        fs *= 12.0 * c / (self.h * self.h)
-        return fs, energy
+        """(fscalar (M,), total energy) for squared distances r2 (M,); pairs beyond h give 0."""
+        return lucy_rsq(r2, self.h, self.dim)
 
 
 @dataclass(frozen=True)

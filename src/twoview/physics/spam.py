@@ -1,4 +1,6 @@
-"""Smooth Particle Applied Mechanics (Hoover 2007, section IV): kernels, equations of state, the pair sums.
+"""Smooth Particle Applied Mechanics (Hoover 2007, section IV): the equations, equations of state, density sums.
+
+The kernels are in :mod:`twoview.physics.kernels`.
 
 Particle state {x, v, rho, e}, e the internal energy per unit mass.  With
 w_ij the kernel and grad_i w_ij = (dw/dr / r) x_ij = wfd_ij x_ij:
@@ -19,48 +21,20 @@ sph/heatconduction) term by term, so that the reference can match it.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..errors import InputError
 
-# Kernel constants: w = C/h^d * f(r/h).  Lucy: f = (1 + 3s)(1 - s)^3; quartic (LAMMPS sph/rhosum): (1 - s^2)^4.
-LUCY = {1: 5.0 / 4.0, 2: 5.0 / math.pi, 3: 105.0 / (16.0 * math.pi)}
-QUARTIC = {2: 5.0 / math.pi, 3: 2.1541870227086614782}
+
+def density_sum(i: np.ndarray, j: np.ndarray, w: np.ndarray, masses: np.ndarray, w0: float) -> np.ndarray:
+    """Summation density rho_i = m_i w(0) + sum_j m_j w_ij over unordered pairs (i, j) with kernel values w (M,).
+
+    The self term is included (paper IV.A); ``masses`` (N,)."""
+    n = len(masses)
+    return masses * w0 + np.bincount(i, masses[j] * w, n) + np.bincount(j, masses[i] * w, n)
 
 
-def kernel_w(kind: str, r2: np.ndarray, h: float, dim: int) -> np.ndarray:
-    """Kernel values for squared distances r2 (zero beyond h)."""
-    if kind == "lucy":
-        s = np.sqrt(r2) / h
-        t = np.clip(1.0 - s, 0.0, None)
-        return LUCY[dim] / h**dim * (1.0 + 3.0 * s) * t**3
-    if kind == "quartic":
-        t = np.clip(1.0 - r2 / (h * h), 0.0, None)
-        return QUARTIC[dim] / h**dim * t**4
-    raise InputError(f"unknown kernel {kind!r}; accepted: lucy, quartic")
-
-
-# LAMMPS's literal constants for Lucy's (1/r) dw/dr (src/SPH/pair_sph_idealgas.cpp): 60/pi in 2D, 315/(4 pi) in 3D.
-LUCY_WFD = {2: 19.098593171027440292, 3: 25.066903536973515383}
-
-
-def kernel_wfd(kind: str, r2: np.ndarray, h: float, dim: int) -> np.ndarray:
-    """(1/r) dw/dr, finite at r = 0; zero beyond h.  Lucy: -12 C_d (h - r)^2 / h^(d+4), in LAMMPS's
-    operation order and constants for d = 2, 3."""
-    if kind == "lucy":
-        w = np.clip(h - np.sqrt(r2), 0.0, None)
-        ihsq = 1.0 / (h * h)
-        if dim == 2:
-            return -LUCY_WFD[2] * w * w * ihsq * ihsq * ihsq
-        if dim == 3:
-            return -LUCY_WFD[3] * w * w * ihsq * ihsq * ihsq * (1.0 / h)
-        return -12.0 * LUCY[1] * w * w / h**5
-    if kind == "quartic":
-        t = np.clip(1.0 - r2 / (h * h), 0.0, None)
-        return -8.0 * QUARTIC[dim] / h ** (dim + 2) * t**3
-    raise InputError(f"unknown kernel {kind!r}; accepted: lucy, quartic")
+EOS = ("hoover-ideal", "cubic", "ideal-gas", "tait")
 
 
 # Equations of state: P(rho, e) and a sound speed, with the range where each is defined.

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spam import kernel_w
+from .kernels import kernel_self, kernel_w
 
 
 def density_function(r, h: float, mass: float) -> np.ndarray:
@@ -21,7 +21,7 @@ def density_function(r, h: float, mass: float) -> np.ndarray:
 
 
 def embedding(rho_bar, h: float, mass: float) -> np.ndarray:
-    w0 = float(kernel_w("lucy", np.zeros(1), h, 2)[0])
+    w0 = kernel_self("lucy", h, 2)
     return 0.5 * mass * (np.asarray(rho_bar, float) + mass * w0 - 1.0) ** 2
 
 

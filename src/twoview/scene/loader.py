@@ -1,16 +1,22 @@
-"""Load a scene from TOML (built-in name or path), apply ``--set`` and CLI overrides, resolve it.
+"""Scene files: read TOML, apply ``--set`` and CLI overrides, resolve a scene with its builder; write it back.
 
 Scene file layout (see ``inputs/chain.toml``)::
 
     scene = "chain"            # builder that constructs the particles
     title = "..."              # free text, one line (checked, see safe_text)
-    [parameters]               # builder parameters, typed by the builder
+    [parameters]               # physics parameters, typed by the builder
+    [lammps]                   # how LAMMPS represents the interactions (scene.model.LammpsOptions)
     [run]                      # integrator, dt, and time or steps
     [output]                   # thermo_every, dump_every
+
+This module knows the layout, not the builders: :func:`resolve` is given one
+(``twoview.scenes.load_scene`` looks it up by name).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import tomllib
 from pathlib import Path
@@ -18,7 +24,8 @@ from typing import Any
 
 from ..errors import InputError
 from ..safe_text import check_name, check_title
-from .model import Outputs, RunControl, Scene
+from .builder import SceneBuilder
+from .model import LammpsOptions, Outputs, RunControl, Scene
 from .params import Param, parse_assignment, unknown_key
 
 COMMON: dict[str, tuple[str, Param]] = {
@@ -30,8 +37,15 @@ COMMON: dict[str, tuple[str, Param]] = {
     "thermo_every": ("output", Param(int, "thermo.csv row every N steps", ge=1)),
     "dump_every": ("output", Param(int, "traj.dump frame every N steps", ge=1)),
 }
+LAMMPS_OPTIONS: dict[str, Param] = {
+    "potential": Param(str, "LAMMPS representation of pair potentials and bonds", choices=("exact", "table")),
+    "table_points": Param(int, "points of a LAMMPS table", ge=10, le=2_000_000),
+    "table_style": Param(str, "LAMMPS table interpolation", choices=("linear", "spline")),
+    "table_spacing": Param(str, "pair-table points uniform in r or in r^2", choices=("r", "rsq")),
+    "table_inner": Param(float, "inner cutoff of pair tables", gt=0),
+}
 SECTIONS = {"": {"scene", "name", "title"}, "run": {"integrator", "dt", "time", "steps"},
-            "output": {"thermo_every", "dump_every"}}
+            "output": {"thermo_every", "dump_every"}, "lammps": set(LAMMPS_OPTIONS)}
 MAX_STEPS = 100_000_000
 
 
@@ -56,7 +70,8 @@ def builtin_scenes() -> dict[str, Path]:
     return {p.stem: p for p in sorted(inputs_dir().glob("*.toml"))}
 
 
-def _read_toml(spec: str) -> tuple[str, dict, Path]:
+def read_scene_file(spec: str) -> tuple[str, dict, Path]:
+    """(default name, TOML data, path) of a built-in scene name or a path to a .toml file."""
     path = Path(spec)
     if spec.endswith(".toml") or path.is_file():
         if not path.is_file():
@@ -72,31 +87,27 @@ def _read_toml(spec: str) -> tuple[str, dict, Path]:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
         raise InputError(f"scene file {str(path)!r} is not valid TOML: {err}") from None
+    builder_name = data.get("scene")
+    if not isinstance(builder_name, str):
+        raise InputError(f"scene file {path.name} must name its builder: scene = \"chain\" (for example)")
     return default_name, data, path
 
 
-def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any] | None = None) -> Scene:
-    """Resolve a scene.
+def resolve(builder: SceneBuilder, default_name: str, data: dict, path: Path, sets=(),
+            overrides: dict[str, Any] | None = None) -> Scene:
+    """Resolve the scene file ``data`` with ``builder``.
 
-    ``spec``: built-in scene name or path to a TOML file.  ``sets``: ``key=value``
-    strings (``--set``); keys are parameter names or common keys, optionally
-    qualified (``parameters.n``, ``run.dt``).  ``overrides``: already-typed
-    values from CLI flags (``dt``, ``time``, ``steps``, ``integrator``,
-    ``thermo_every``, ``dump_every``); None entries are ignored.
+    ``sets``: ``key=value`` strings (``--set``); keys are parameter names,
+    LAMMPS options or common keys, optionally qualified (``parameters.n``,
+    ``lammps.potential``, ``run.dt``); a bare key is a parameter first, then a
+    common key, then a LAMMPS option.  ``overrides``: already-typed values from
+    CLI flags (``dt``, ``time``, ``steps``, ``integrator``, ``thermo_every``,
+    ``dump_every``); None entries are ignored.
     """
-    from ..scenes import get_builder
-
-    default_name, data, path = _read_toml(spec)
     where = f"scene file {path.name}"
-    builder_name = data.get("scene")
-    if not isinstance(builder_name, str):
-        raise InputError(f"{where} must name its builder: scene = \"chain\" (for example)")
-    builder = get_builder(builder_name)
-    params_decl: dict[str, Param] = builder.PARAMETERS
-
-    # Check the file's own layout.
+    params_decl: dict[str, Param] = builder.parameters
     for key in data:
-        if key in ("parameters", "run", "output"):
+        if key in ("parameters", "run", "output", "lammps"):
             if not isinstance(data[key], dict):
                 raise InputError(f"{where}: [{key}] must be a table")
             accepted = list(params_decl) if key == "parameters" else list(SECTIONS[key])
@@ -104,34 +115,37 @@ def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any
                 if sub not in accepted:
                     raise unknown_key(sub, accepted, f"[{key}] in {where}")
         elif key not in SECTIONS[""]:
-            raise unknown_key(key, list(SECTIONS[""]) + ["parameters", "run", "output"], where)
+            raise unknown_key(key, list(SECTIONS[""]) + ["parameters", "lammps", "run", "output"], where)
 
     name = check_name(data.get("name", default_name), "name")
-    values: dict[str, Any] = {}
-    values["title"] = data.get("title", name)
+    values: dict[str, Any] = {"title": data.get("title", name)}
     for sec in ("run", "output"):
         values.update(data.get(sec, {}))
     pvalues: dict[str, Any] = dict(data.get("parameters", {}))
+    lvalues: dict[str, Any] = dict(data.get("lammps", {}))
     missing = [k for k in params_decl if k not in pvalues]
     if missing:
         raise InputError(f"{where} lacks parameters: {', '.join(missing)}")
 
-    # Apply --set, then typed CLI overrides.
     for text in sets:
         key, raw = parse_assignment(text)
         sec, _, short = key.rpartition(".")
-        if short in params_decl and sec in ("", "parameters") and short not in COMMON:
+        if sec in ("", "parameters") and short in params_decl and short not in COMMON:
             pvalues[short] = raw
-        elif short in COMMON and sec in ("", COMMON[short][0]):
+        elif sec in ("", COMMON.get(short, ("-",))[0]) and short in COMMON:
             _set_common(values, short, raw)
+        elif sec in ("", "lammps") and short in LAMMPS_OPTIONS:
+            lvalues[short] = raw
         else:
-            raise unknown_key(key, list(params_decl) + list(COMMON), f"scene {name}")
+            raise unknown_key(key, list(params_decl) + list(COMMON) + [f"lammps.{k}" for k in LAMMPS_OPTIONS],
+                              f"scene {name}")
     for key, val in (overrides or {}).items():
         if val is not None:
             _set_common(values, key, val)
 
     typed = {k: COMMON[k][1].coerce(k, v) for k, v in values.items()}
     params = {k: params_decl[k].coerce(k, pvalues[k]) for k in params_decl}
+    lammps = LammpsOptions(**{k: LAMMPS_OPTIONS[k].coerce(f"lammps.{k}", v) for k, v in lvalues.items()})
     for need in ("integrator", "dt"):
         if need not in typed:
             raise InputError(f"{where} must set {need} in [run]")
@@ -141,7 +155,7 @@ def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any
         steps = round(typed["time"] / typed["dt"])
         if steps < 1:
             raise InputError(f"time = {typed['time']:g} is shorter than one step of dt = {typed['dt']:g}")
-    elif hasattr(builder, "default_time"):
+    elif builder.default_time(params) is not None:
         steps = max(1, round(builder.default_time(params) / typed["dt"]))
     else:
         raise InputError(f"{where} must set time or steps in [run]")
@@ -152,17 +166,18 @@ def load_scene(spec: str, sets: list[str] | tuple = (), overrides: dict[str, Any
     return Scene(
         name=name,
         title=typed["title"],
-        builder=builder_name,
-        dimension=built["box"].dimension,
-        box=built["box"],
-        particles=built["particles"],
+        builder=builder.name,
+        dimension=built.box.dimension,
+        box=built.box,
+        particles=built.particles,
         run=RunControl(typed["integrator"], typed["dt"], int(steps)),
         outputs=Outputs(typed.get("thermo_every", 1), typed.get("dump_every", 10)),
         parameters=params,
-        interactions=tuple(built.get("interactions", ())),
-        fields=tuple(built.get("fields", ())),
-        walls=tuple(built.get("walls", ())),
-        controls=tuple(builder.controls(params, typed["dt"]) if hasattr(builder, "controls") else ()),
+        interactions=tuple(built.interactions),
+        fields=tuple(built.fields),
+        walls=tuple(built.walls),
+        controls=tuple(builder.controls(params, typed["dt"])),
+        lammps=lammps,
     )
 
 
@@ -177,8 +192,6 @@ def _set_common(values: dict, key: str, val: Any) -> None:
 
 
 def _toml_value(v: Any) -> str:
-    import json
-
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -200,6 +213,9 @@ def scene_to_toml(scene: Scene) -> str:
         "",
         "[parameters]",
         *(f"{k} = {_toml_value(v)}" for k, v in scene.parameters.items()),
+        "",
+        "[lammps]",
+        *(f"{k} = {_toml_value(v)}" for k, v in dataclasses.asdict(scene.lammps).items()),
         "",
         "[run]",
         f"integrator = {_toml_value(scene.run.integrator)}",

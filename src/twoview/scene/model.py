@@ -87,29 +87,20 @@ class HarmonicBonds:
     k: float
     r0: float
     pairs: np.ndarray
-    representation: str = "exact"  # LAMMPS: "exact" (bond_style harmonic) or "table" (bond_style table)
-    table_points: int = 0
-    table_style: str = "linear"
     kind: str = field(default="harmonic_bonds", init=False)
 
 
 @dataclass(frozen=True)
 class PairPotential:
-    """A pair potential ``name`` (see physics.potentials) with parameters, and how LAMMPS represents it.
+    """A pair potential ``name`` (see physics.potentials) with parameters and its cutoff: physics only.
 
-    ``representation``: "exact" (the formula: LAMMPS ``pair_style lepton``) or
-    "table" (``pair_style table``, ``table_points`` points, ``table_style``
-    linear|spline, ``table_spacing`` r|rsq, inner cutoff ``table_rlo``).
+    How an engine represents it (LAMMPS: exact expression or table) is in
+    :class:`LammpsOptions`, kept apart from the physics.
     """
 
     name: str
     params: tuple  # ((key, value), ...) so that the dataclass stays hashable and frozen
     cutoff: float
-    representation: str = "exact"
-    table_points: int = 0
-    table_style: str = "spline"
-    table_spacing: str = "rsq"
-    table_rlo: float = 1e-6
     kind: str = field(default="pair", init=False)
 
     @property
@@ -214,6 +205,26 @@ class Outputs:
 
 
 @dataclass(frozen=True)
+class LammpsOptions:
+    """How the LAMMPS engine represents the scene's interactions (the ``[lammps]`` table of a scene file).
+
+    ``potential``: "exact" (pair potentials as ``pair_style lepton`` expressions,
+    bonds as ``bond_style harmonic``) or "table" (``pair_style table`` /
+    ``bond_style table`` written from the physics layer, ``table_points``
+    points, ``table_style`` linear|spline, pair tables uniform in ``r`` or
+    ``rsq`` (``table_spacing``) from the inner cutoff ``table_inner``; bond
+    tables are uniform in r).  The physics is the same either way; the
+    representation sets the force error and the cost.
+    """
+
+    potential: str = "exact"
+    table_points: int = 20000
+    table_style: str = "spline"
+    table_spacing: str = "rsq"
+    table_inner: float = 1e-6
+
+
+@dataclass(frozen=True)
 class Scene:
     """A complete, resolved simulation description.
 
@@ -236,6 +247,7 @@ class Scene:
     fields: tuple = ()
     walls: tuple = ()
     controls: tuple = ()
+    lammps: LammpsOptions = LammpsOptions()
 
     def kinds(self) -> list[str]:
         return [o.kind for o in (*self.interactions, *self.fields, *self.walls, *self.controls)]

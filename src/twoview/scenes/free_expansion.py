@@ -13,6 +13,11 @@ K/N 0 -> 3/2 and Phi/N 2 -> 1/2.  The default duration is two sound-traversal
 times of the box, L/c with the mean-field adiabatic sound speed
 c^2 = dP/drho|_S = rho + 2T at the final state (rho = rho0/4, T = E/N - rho/2):
 c = 2 and t = 128 for the paper's n = 16384.
+
+Validation (validation/free-expansion.toml): the E/N = 2 start, Verlet's order,
+RK4 against Verlet, the plateau against the random-phase approximation, step
+for step against LAMMPS, the exponential growth of the engines' difference,
+and the engines' agreement within their fluctuations.
 """
 
 from __future__ import annotations
@@ -21,50 +26,28 @@ import math
 
 import numpy as np
 
-from ..neighbors import pairs_within
+from ..analysis.entropy import entropy_series
+from ..analysis.fields import fields_at_times
+from ..analysis.lyapunov import growth_rate
+from ..analysis.partition import partition_from_thermo
+from ..analysis.tradeoff import advice, pareto_front, summary_row
+from ..checks.measures import Measured, measurement, partition, run_context
 from ..errors import InputError
+from ..neighbors import pairs_within
+from ..physics.lucy_fluid import expanded_rpa_partition, mean_field_partition
 from ..physics.potentials import Lucy
+from ..plotting import (comparison_figure, divergence_figure, entropy_compare_figure, pareto_figure,
+                        partition_compare_figure)
+from ..plotting_fields import fig6_figure
+from ..scene.builder import Built, SceneBuilder, ValidationReport
 from ..scene.model import Box, PairPotential, Particles
 from ..scene.params import Param
-
-DESCRIPTION = "2D Lucy fluid expanding from one square of a 2x2 periodic cell (Hoover 2007, section III, Figs. 5-7)"
 
 
 def _square(n: int) -> str | None:
     m = math.isqrt(n)
     return None if m * m == n else f"must be a perfect square (the gas fills a square lattice), got {n}; " \
                                    f"nearest: {m * m} or {(m + 1) ** 2}"
-
-
-PARAMETERS = {
-    "n": Param(int, "number of particles (a perfect square; the paper: 16384)", ge=4, check=_square),
-    "h": Param(float, "range of Lucy's potential", gt=0),
-    "rho0": Param(float, "initial density of the filled square", gt=0),
-    "energy_per_particle": Param(float, "E/N of the initial state", gt=0),
-    "seed": Param(int, "random seed of the compensating velocities", ge=0),
-    "potential": Param(str, "LAMMPS representation of Lucy's potential", choices=("exact", "table")),
-    "table_points": Param(int, "points of the LAMMPS table", ge=10),
-    "table_style": Param(str, "LAMMPS table interpolation", choices=("linear", "spline")),
-    "table_spacing": Param(str, "table points uniform in r or in r^2", choices=("r", "rsq")),
-}
-
-OBSERVABLES = {
-    "compensating_ke_per_particle": "K/N at t = 0, the kinetic energy that brings E/N to its target",
-    "initial_pe_per_particle": "Phi/N at t = 0 of the lattice actually built",
-    "ke_per_particle_plateau": "mean K/N over the last quarter of the run",
-    "pe_per_particle_plateau": "mean Phi/N over the last quarter of the run",
-    "ke_per_particle_plateau_std": "standard deviation of K/N over the last quarter",
-    "sound_traversal_time": "L/c, the box side over the mean-field sound speed at the final state",
-}
-
-
-STABILITY_STEPS = 400
-
-
-def suggested_horizon(params: dict) -> float:
-    """Horizon for trajectory errors: the Lucy fluid separates at a Lyapunov rate of about 0.3-0.35 per unit
-    time (measured by validate free-expansion), so by t = 10 a difference has grown only ~30-fold."""
-    return 10.0
 
 
 def geometry(params: dict) -> tuple[int, float, float]:
@@ -81,18 +64,14 @@ def sound_speed(params: dict) -> float:
     return math.sqrt(rho + 2.0 * temp)
 
 
-def default_time(params: dict) -> float:
-    """Two sound-traversal times of the box."""
-    return 2.0 * geometry(params)[2] / sound_speed(params)
-
-
 def lattice_energy(x: np.ndarray, box_side: float, potential: Lucy) -> float:
     """Total potential energy of positions x (N, 2) in the periodic square box."""
     _, _, _, r = pairs_within(x, (0.0, 0.0), (box_side, box_side), (True, True), potential.cutoff)
     return float(np.sum(potential.energy(r)))
 
 
-def build(params: dict) -> dict:
+def lattice_state(params: dict) -> tuple[np.ndarray, np.ndarray, float]:
+    """(positions (N, 2), compensating velocities (N, 2), box side) of the filled square at E/N exactly."""
     m, a, side = geometry(params)
     h = params["h"]
     if side < 4.0 * h:
@@ -100,9 +79,8 @@ def build(params: dict) -> dict:
                          "use more particles or a smaller h")
     i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
     x = np.column_stack([(i.ravel() + 0.5) * a, (j.ravel() + 0.5) * a])
-    pot = Lucy(h=h, dim=2)
     n = len(x)
-    phi = lattice_energy(x, side, pot)
+    phi = lattice_energy(x, side, Lucy(h=h, dim=2))
     ke = params["energy_per_particle"] * n - phi
     if ke <= 0:
         raise InputError(f"energy_per_particle = {params['energy_per_particle']:g} is below the lattice's own "
@@ -111,26 +89,161 @@ def build(params: dict) -> dict:
     v = rng.normal(size=(n, 2))
     v -= v.mean(axis=0)
     v *= math.sqrt(ke / (0.5 * np.sum(v * v)))
-    pair = PairPotential(name="lucy", params=(("h", h), ("dim", 2)), cutoff=h,
-                         representation=params["potential"], table_points=params["table_points"],
-                         table_style=params["table_style"], table_spacing=params["table_spacing"])
-    return {
-        "box": Box(lo=(0.0, 0.0), hi=(side, side), periodic=(True, True)),
-        "particles": Particles.create(x, v, 1.0),
-        "interactions": [pair],
-    }
+    return x, v, side
 
 
-def observables(scene, x: np.ndarray, v: np.ndarray, thermo: dict) -> dict:
-    n = scene.particles.n
-    ke, pe, t = thermo["ke"] / n, thermo["pe"] / n, thermo["time"]
-    tail = t >= t[0] + 0.75 * (t[-1] - t[0])
-    side = geometry(scene.parameters)[2]
-    return {
-        "compensating_ke_per_particle": float(ke[0]),
-        "initial_pe_per_particle": float(pe[0]),
-        "ke_per_particle_plateau": float(np.mean(ke[tail])),
-        "pe_per_particle_plateau": float(np.mean(pe[tail])),
-        "ke_per_particle_plateau_std": float(np.std(ke[tail])),
-        "sound_traversal_time": side / sound_speed(scene.parameters),
+class FreeExpansionBuilder(SceneBuilder):
+    name = "free-expansion"
+    description = "2D Lucy fluid expanding from one square of a 2x2 periodic cell (Hoover 2007, section III, Figs. 5-7)"
+    parameters = {
+        "n": Param(int, "number of particles (a perfect square; the paper: 16384)", ge=4, check=_square),
+        "h": Param(float, "range of Lucy's potential", gt=0),
+        "rho0": Param(float, "initial density of the filled square", gt=0),
+        "energy_per_particle": Param(float, "E/N of the initial state", gt=0),
+        "seed": Param(int, "random seed of the compensating velocities", ge=0),
     }
+    observables_doc = {
+        "compensating_ke_per_particle": "K/N at t = 0, the kinetic energy that brings E/N to its target",
+        "initial_pe_per_particle": "Phi/N at t = 0 of the lattice actually built",
+        "ke_per_particle_plateau": "mean K/N over the last quarter of the run",
+        "pe_per_particle_plateau": "mean Phi/N over the last quarter of the run",
+        "ke_per_particle_plateau_std": "standard deviation of K/N over the last quarter",
+        "sound_traversal_time": "L/c, the box side over the mean-field sound speed at the final state",
+    }
+    stability_steps = 400
+
+    def build(self, params: dict) -> Built:
+        x, v, side = lattice_state(params)
+        h = params["h"]
+        return Built(box=Box(lo=(0.0, 0.0), hi=(side, side), periodic=(True, True)),
+                     particles=Particles.create(x, v, 1.0),
+                     interactions=(PairPotential(name="lucy", params=(("h", h), ("dim", 2)), cutoff=h),))
+
+    def default_time(self, params: dict) -> float:
+        """Two sound-traversal times of the box."""
+        return 2.0 * geometry(params)[2] / sound_speed(params)
+
+    def suggested_horizon(self, params: dict) -> float:
+        """The Lucy fluid separates at a Lyapunov rate of about 0.3-0.35 per unit time (measured by validate
+        free-expansion), so by t = 10 a difference has grown only ~30-fold."""
+        return 10.0
+
+    def observables(self, scene, final, thermo: dict) -> dict:
+        part = partition_from_thermo(thermo, scene.particles.n)
+        pl = part["plateau"]
+        return {
+            "compensating_ke_per_particle": float(part["ke_per_particle"][0]),
+            "initial_pe_per_particle": float(part["pe_per_particle"][0]),
+            "ke_per_particle_plateau": pl["ke_per_particle"]["mean"],
+            "pe_per_particle_plateau": pl["pe_per_particle"]["mean"],
+            "ke_per_particle_plateau_std": pl["ke_per_particle"]["std"],
+            "sound_traversal_time": geometry(scene.parameters)[2] / sound_speed(scene.parameters),
+        }
+
+    def validation_report(self, ctx) -> ValidationReport:
+        return _report(ctx)
+
+
+BUILDER = FreeExpansionBuilder()
+
+
+def entropies(ctx, run) -> dict:
+    """The entropy series of a run (cached)."""
+    return ctx.memo(("entropy", run.name), lambda: entropy_series(run.dir, run.scene.parameters["h"]))
+
+
+@measurement("free_expansion.entropy_difference", "max over common frames of |S_a(t) - S_b(t)|/N of the "
+             "particle-based entropy of two runs; context sigma: sqrt(s_a^2 + s_b^2) of their spreads over the last "
+             "quarter of the frames", runs="two")
+def _m_entropy_difference(ctx, runs):
+    a, b = runs
+    ea, eb = entropies(ctx, a), entropies(ctx, b)
+    common = min(len(ea["time"]), len(eb["time"]))
+    tail = slice(int(0.75 * common), common)
+    diff = np.abs(ea["particle"][:common] - eb["particle"][:common])
+    sigma = float(np.hypot(np.std(ea["particle"][tail]), np.std(eb["particle"][tail])))
+    return [Measured(None, float(diff.max()), {**run_context(a), "sigma": sigma}, note=f"{common} frames")]
+
+
+def _report(ctx) -> ValidationReport:
+    fig = ctx.figures_dir
+    main = {name: ctx.runs[name] for name in ("reference-rk4", "reference-verlet", "lammps-exact", "lammps-table")}
+    rk4 = main["reference-rk4"]
+    p, n = rk4.scene.parameters, rk4.scene.particles.n
+    rpa = expanded_rpa_partition(p["rho0"], p["energy_per_particle"], p["h"])
+    mf = mean_field_partition(p["rho0"] / 4.0, p["energy_per_particle"])
+    parts = {name: partition(ctx, r) for name, r in main.items()}
+    partition_compare_figure(fig / "partition.png", parts, rpa, mf)
+    entropy_compare_figure(fig / "entropy.png", {name: entropies(ctx, main[name])
+                                                 for name in ("reference-rk4", "lammps-exact")})
+    long_exact = ctx.compare(main["reference-verlet"], main["lammps-exact"])[1]
+    long_table = ctx.compare(main["reference-verlet"], main["lammps-table"])[1]
+    fit = growth_rate(long_exact["frame_time"], long_exact["position_difference"], lo=1e-12)
+    fit_tab = growth_rate(long_table["frame_time"], long_table["position_difference"], lo=1e-12)
+    lm = main["lammps-table"].scene.lammps
+    divergence_figure(fig / "divergence.png",
+                      {"exact potential": (long_exact["frame_time"], long_exact["position_difference"]),
+                       f"{lm.table_points}-point {lm.table_style} table": (long_table["frame_time"],
+                                                                             long_table["position_difference"])},
+                      fit, title="reference Verlet against LAMMPS fix nve: max |dx| against time")
+    sa, sb = ctx.check_runs("step_for_step_position_difference")
+    rec_s, ser_s = ctx.compare(sa, sb)
+    rec_t, _ = ctx.compare(sa, ctx.runs["short-lammps-table"])
+    k = sa.scene.run.steps
+    comparison_figure(fig / "step_for_step.png", ser_s, ("reference/verlet", f"lammps/verlet exact, first {k} steps"))
+    f = fields_at_times(main["lammps-exact"].dir, h=p["h"])
+    first = f["fields"][f["frames"][0]]
+    fig6_figure(fig / "fig6.png", first["xg"], first["yg"], np.stack([f["fields"][i]["rho"] for i in f["frames"]]),
+                np.stack([f["fields"][i]["ke"] for i in f["frames"]]), f["times"])
+    rows = [summary_row(r.summary, integrator=r.summary["integrator"] + (" (table)" if "table" in name else ""))
+            for name, r in ctx.runs.items() if not name.startswith("short")]
+    key = "max_abs_rel_error"
+    pareto_figure(fig / "speed_accuracy.png", rows, {key: [rows[i] for i in pareto_front(rows, key)]}, {},
+                  keys=((key, "energy error"),), title="Energy error against cost: the runs of this validation")
+    summ = {name: r.summary for name, r in main.items()}
+    tab = summ["lammps-table"].get("potential", {}).get("force_error")
+    tab0 = tab[0] if isinstance(tab, list) else {}
+    obs = summ["reference-rk4"]["observables"]
+    notes = [
+        f"n = {n}, dt = {rk4.scene.run.dt:g}, t = {rk4.scene.run.time:g} (two sound-traversal times, "
+        f"{rk4.scene.run.steps} steps).",
+        f"Compensating kinetic energy K/N at t = 0: {obs['compensating_ke_per_particle']:.6g} (the lattice's Phi/N is "
+        f"{obs['initial_pe_per_particle']:.6g}: surface and the missing self term w(0) both lower it below the "
+        "mean-field 2).",
+        f"Plateau K/N (reference RK4): {parts['reference-rk4']['plateau']['ke_per_particle']['mean']:.5g}; "
+        f"RPA {rpa['ke_per_particle']:.5g}; the paper's mean-field 3/2.",
+        (f"Lyapunov growth rate of the reference/LAMMPS difference: {fit['rate']:.4g} per unit time (R^2 "
+         f"{fit['r2']:.3f}, {fit['decades']:.1f} decades)" + (f"; with the table: {fit_tab['rate']:.4g}" if fit_tab
+                                                              else "") + "." if fit
+         else "No exponential growth window was found."),
+        f"Tabulation ({lm.table_points}-point {lm.table_style} {lm.table_spacing} table): max |dF|/rms|F| "
+        f"= {tab0.get('force_max_rel_error', float('nan')):.3g} at step {tab0.get('step')}; after {k} steps the "
+        f"table run differs from the reference by {rec_t['max_position_difference']:.3g} against "
+        f"{rec_s['max_position_difference']:.3g} for the exact potential: the difference is tabulation error.",
+        f"Energy error (max |dE|/E): reference RK4 {summ['reference-rk4']['energy']['max_abs_rel_error']:.3g}, "
+        f"reference Verlet {summ['reference-verlet']['energy']['max_abs_rel_error']:.3g}, LAMMPS Verlet "
+        f"{summ['lammps-exact']['energy']['max_abs_rel_error']:.3g} (exact), "
+        f"{summ['lammps-table']['energy']['max_abs_rel_error']:.3g} (table).",
+        f"Wall time: reference RK4 {summ['reference-rk4']['wall_seconds']:.1f} s, reference Verlet "
+        f"{summ['reference-verlet']['wall_seconds']:.1f} s, LAMMPS exact {summ['lammps-exact']['wall_seconds']:.1f} s, "
+        f"LAMMPS table {summ['lammps-table']['wall_seconds']:.1f} s.",
+    ]
+    return ValidationReport(
+        figures=[("Energy partition K/N and Phi/N against time, all runs; dashed: RPA, dotted: mean field",
+                  "partition.png"),
+                 ("Entropy S/N - S(0)/N against time (Fig. 7 analogue): particle-based, cell-based, total-KE variant",
+                  "entropy.png"),
+                 ("Fig. 6 analogue (LAMMPS, exact potential): black above, white below the average density (top) and "
+                  "kinetic energy (bottom), over two sound-traversal times", "fig6.png"),
+                 ("Growth of the reference/LAMMPS difference: exact potential and table (Lyapunov instability)",
+                  "divergence.png"),
+                 (f"Step for step over the first {k} steps, exact potential", "step_for_step.png"),
+                 ("Speed against accuracy: energy error against force evaluations", "speed_accuracy.png")],
+        notes=notes,
+        advice=advice(rows, key, "energy error") + [
+            "RK4's observed order on this fluid is below 4 (Lucy's force has a discontinuous second derivative at "
+            "r = h): run `twoview study timestep free-expansion` for the full trade and its RK4/Verlet crossover"],
+        extra={"lyapunov": {"exact": fit, "table": fit_tab}, "rpa": rpa, "mean_field": mf,
+               "plateau": {name: part["plateau"] for name, part in parts.items()},
+               "step_for_step": {"exact": rec_s["max_position_difference"], "table": rec_t["max_position_difference"]},
+               "fields": f["times"].tolist()})

@@ -18,11 +18,11 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from ..plotting import comparison_figure
+from ..scene.builder import Built, SceneBuilder, ValidationReport
 from ..scene.model import Box, Particles, SmoothParticles
 from ..scene.params import Param
 from .free_expansion import _square
-
-DESCRIPTION = "2D SPH ideal gas with a hot disc (blast wave): the scene both engines express exactly"
 
 PARAMETERS = {
     "n": Param(int, "number of particles (a perfect square; spacing 1)", ge=16, check=_square),
@@ -47,29 +47,56 @@ OBSERVABLES = {
 }
 
 
-def build(params: dict) -> dict:
-    m = math.isqrt(params["n"])
-    side = float(m)
-    if side < 2.6 * params["h"]:
-        raise InputError(f"n = {params['n']} gives a box of side {side:g}, too small for h = {params['h']:g}")
-    rng = np.random.default_rng(params["seed"])
-    i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
-    x = np.column_stack([i.ravel() + 0.5, j.ravel() + 0.5]) + rng.uniform(-1, 1, (m * m, 2)) * params["jitter"]
-    v = rng.normal(scale=params["velocity_noise"], size=x.shape) if params["velocity_noise"] else np.zeros_like(x)
-    v -= v.mean(axis=0)
-    e = np.full(len(x), params["e0"])
-    r = np.linalg.norm(x - side / 2.0, axis=1)
-    e[r < params["blast_radius"]] *= params["blast"]
-    eos_params = (("c0", params["c0"]), ("rho0", params["rho0"])) if params["eos"] == "tait" else ()
-    sph = SmoothParticles(kernel="lucy", h=params["h"], eos=params["eos"], density="continuity",
-                          eos_params=eos_params, viscosity=params["viscosity"], conductivity=params["conductivity"])
-    return {"box": Box(lo=(0.0, 0.0), hi=(side, side), periodic=(True, True)),
-            "particles": Particles.create(x, v, params["rho0"], density=params["rho0"], energy=e),
-            "interactions": [sph]}
+class SphGasBuilder(SceneBuilder):
+    name = "sph-gas"
+    description = "2D SPH ideal gas with a hot disc (blast wave): the scene both engines express exactly"
+    parameters = PARAMETERS
+    observables_doc = OBSERVABLES
+
+    def build(self, params: dict) -> Built:
+        m = math.isqrt(params["n"])
+        side = float(m)
+        if side < 2.6 * params["h"]:
+            raise InputError(f"n = {params['n']} gives a box of side {side:g}, too small for h = {params['h']:g}")
+        rng = np.random.default_rng(params["seed"])
+        i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+        x = np.column_stack([i.ravel() + 0.5, j.ravel() + 0.5]) + rng.uniform(-1, 1, (m * m, 2)) * params["jitter"]
+        v = rng.normal(scale=params["velocity_noise"], size=x.shape) if params["velocity_noise"] else np.zeros_like(x)
+        v -= v.mean(axis=0)
+        e = np.full(len(x), params["e0"])
+        r = np.linalg.norm(x - side / 2.0, axis=1)
+        e[r < params["blast_radius"]] *= params["blast"]
+        eos_params = (("c0", params["c0"]), ("rho0", params["rho0"])) if params["eos"] == "tait" else ()
+        sph = SmoothParticles(kernel="lucy", h=params["h"], eos=params["eos"], density="continuity",
+                              eos_params=eos_params, viscosity=params["viscosity"],
+                              conductivity=params["conductivity"])
+        return Built(box=Box(lo=(0.0, 0.0), hi=(side, side), periodic=(True, True)),
+                     particles=Particles.create(x, v, params["rho0"], density=params["rho0"], energy=e),
+                     interactions=(sph,))
+
+    def observables(self, scene, final, thermo: dict) -> dict:
+        p = scene.particles
+        mom = (final.v[:, :2] * p.masses[:, None]).sum(axis=0) - (p.velocities * p.masses[:, None]).sum(axis=0)
+        return {"momentum_change": float(np.linalg.norm(mom)),
+                "internal_energy_fraction_final": float(thermo["pe"][-1] / thermo["etotal"][-1])}
+
+    def validation_report(self, ctx) -> ValidationReport:
+        ref, lmp = ctx.check_runs("step_for_step_position")
+        comparison_figure(ctx.figures_dir / "step_for_step.png", ctx.compare(ref, lmp)[1],
+                          ("reference SPAM (fix sph scheme)", "LAMMPS SPH"))
+        half = ctx.runs["lammps-half-dt"]
+        p, s = ref.scene.parameters, ref.scene
+        err = {name: r.summary["energy"]["max_abs_rel_error"] for name, r in (("ref", ref), ("lmp", lmp), ("half", half))}
+        return ValidationReport(
+            figures=[("Reference SPAM against LAMMPS's SPH package, frame by frame", "step_for_step.png")],
+            notes=[f"n = {s.particles.n}, h = {p['h']:g}, alpha = {p['viscosity']:g}, D = {p['conductivity']:g}, "
+                   f"dt = {s.run.dt:g}, {s.run.steps} steps.",
+                   f"Energy error (max |dE|/E): reference {err['ref']:.3g}, LAMMPS {err['lmp']:.3g}; at dt/2 "
+                   f"{err['half']:.3g}.",
+                   f"Wall time: reference {ref.summary['wall_seconds']:.2f} s, LAMMPS {lmp.summary['wall_seconds']:.2f} s."],
+            extra={"step_for_step": {k: ctx.compare(ref, lmp)[0][k] for k in ("max_position_difference",
+                                                                               "max_velocity_difference",
+                                                                               "max_column_difference")}})
 
 
-def observables(scene, x: np.ndarray, v: np.ndarray, thermo: dict) -> dict:
-    p = scene.particles
-    mom = (v[:, :2] * p.masses[:, None]).sum(axis=0) - (p.velocities * p.masses[:, None]).sum(axis=0)
-    return {"momentum_change": float(np.linalg.norm(mom)),
-            "internal_energy_fraction_final": float(thermo["pe"][-1] / thermo["etotal"][-1])}
+BUILDER = SphGasBuilder()

@@ -14,49 +14,29 @@ files; nothing is left under its name if the analysis fails):
 
 from __future__ import annotations
 
-import collections
-import itertools
 import math
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.entropy import dump_geometry, entropy_series, run_masses, stream_frames
-from ..analysis.fields import grid_fields
+from ..analysis.entropy import entropy_series
+from ..analysis.fields import fields_at_times
 from ..analysis.partition import energy_partition
-from ..errors import InputError, ReadError
+from ..errors import InputError
+from ..plotting_fields import entropy_figure, field_panels_figure, fig6_figure, partition_figure
 from ..rundir import read_summary, staged, write_json
 
 FIELD_KEYS = ("rho", "vx", "vy", "ke", "temperature")
 
 
-def frame_times(path: Path, n_atoms: int, dt: float) -> np.ndarray:
-    """Time (step * dt, as MDAnalysis reports it) of every frame, from the TIMESTEP lines alone."""
-    steps = []
-    with Path(path).open() as fh:
-        it = iter(fh)
-        for head in it:
-            if not head.startswith("ITEM: TIMESTEP"):
-                raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {head.strip()[:40]!r}")
-            try:
-                steps.append(int(next(it)))
-            except (StopIteration, ValueError):
-                raise ReadError(f"{path}: malformed TIMESTEP line") from None
-            collections.deque(itertools.islice(it, n_atoms + 7), maxlen=0)  # skip the rest of the frame
-    return np.asarray(steps, dtype=float) * dt
-
-
-def _pick_frames(times_all: np.ndarray, times) -> list[int]:
-    """Nearest frame to each requested time; default 5 frames evenly spread over the trajectory."""
-    if times_all.size == 0:
-        raise ReadError("the trajectory holds no frame")
-    if times is None:
-        k = min(5, times_all.size)
-        return [int(i) for i in np.round(np.linspace(0, times_all.size - 1, k)).astype(int)]
-    req = np.atleast_1d(np.asarray(times, dtype=float))
-    if req.size == 0 or not np.all(np.isfinite(req)):
-        raise InputError("times must be a non-empty list of finite numbers")
-    return [int(np.argmin(np.abs(times_all - t))) for t in req]
+def run_h(run_dir, given: float | None = None) -> float:
+    """The smoothing range: ``given``, else the run's scene parameter h (summary.json), else 3."""
+    if given is not None:
+        return float(given)
+    try:
+        return float(read_summary(run_dir)["parameters"]["h"])
+    except (KeyError, TypeError, ValueError):
+        return 3.0
 
 
 def fields_workflow(run_dir, out_dir, grid: int = 64, times=None, h: float = 3.0) -> dict:
@@ -67,56 +47,46 @@ def fields_workflow(run_dir, out_dir, grid: int = 64, times=None, h: float = 3.0
     ``fields_t<time>.png`` per time and the Fig. 6 style ``fig6.png``.
     Returns the fields.json record.
     """
-    from ..plotting_fields import field_panels_figure, fig6_figure
-
     run_dir = Path(run_dir)
     with staged(out_dir) as stage:
         summary = read_summary(run_dir)
-        path = run_dir / "traj.dump"
-        geo = dump_geometry(path)
-        masses = run_masses(run_dir, geo["n"])
-        lo, hi = geo["lo"][:2], geo["hi"][:2]
-        all_times = frame_times(path, geo["n"], float(summary["dt"]))
-        picked = _pick_frames(all_times, times)
+        f = fields_at_times(run_dir, grid, times, h)
+        picked, cache, lo, hi = f["frames"], f["fields"], f["lo"], f["hi"]
+        used = dict(zip(picked, f["times"]))
         unique = sorted(set(picked))
-        cache, ke_exact, used = {}, {}, {}
-        for frame, t, x, v in stream_frames(run_dir, frames=unique):
-            cache[frame] = grid_fields(x, v, masses, lo, hi, grid, h)
-            ke_exact[frame] = float(np.sum(0.5 * masses * np.sum(v * v, axis=1)))
-            used[frame] = t
-        t_used = np.array([used[f] for f in picked])
+        t_used = f["times"]
         first = cache[picked[0]]
-        stacks = {k: np.stack([cache[f][k] for f in picked]) for k in FIELD_KEYS}
+        stacks = {k: np.stack([cache[i][k] for i in picked]) for k in FIELD_KEYS}
         np.savez_compressed(stage / "fields.npz", times=t_used, xg=first["xg"], yg=first["yg"], **stacks)
 
         area = float(np.prod(hi - lo))
         cell = area / float(grid) ** 2
-        n = geo["n"]
+        n, masses = f["n"], f["masses"]
         per_frame = []
-        for f in picked:
-            g = cache[f]
+        for i in picked:
+            g = cache[i]
             kin = np.where(g["rho"] > 0, g["rho"] * g["ke"], 0.0)  # kinetic-energy density
             per_frame.append({
-                "frame": f, "time": used[f],
+                "frame": i, "time": float(used[i]),
                 "mean_density_grid": float(np.mean(g["rho"])),
                 "mean_density": float(np.sum(masses)) / area,
                 "ke_per_particle_grid": float(np.sum(kin)) * cell / n,
-                "ke_per_particle": ke_exact[f] / n,
+                "ke_per_particle": f["kinetic_energy"][i] / n,
             })
         record = {
             "run_dir": str(run_dir), "grid": int(grid), "h": float(h),
             "box": {"lo": lo.tolist(), "hi": hi.tolist()}, "n_particles": n,
             "times_requested": None if times is None else [float(t) for t in np.atleast_1d(times)],
-            "times_used": t_used.tolist(), "frames": picked, "frames_in_trajectory": int(all_times.size),
+            "times_used": t_used.tolist(), "frames": picked, "frames_in_trajectory": f["frames_in_trajectory"],
             "per_frame": per_frame,
             "fields": {"rho": "sum_i m_i w", "vx, vy": "rho v / rho", "ke": "kinetic energy per unit mass",
                        "temperature": "weighted velocity fluctuation, k = 1, 2 degrees of freedom"},
         }
         write_json(stage / "fields.json", record)
         title = str(summary.get("scene", ""))
-        for f in unique:
-            field_panels_figure(stage / f"fields_t{used[f]:.6g}.png", first["xg"], first["yg"], cache[f],
-                                used[f], title=title)
+        for i in unique:
+            field_panels_figure(stage / f"fields_t{used[i]:.6g}.png", first["xg"], first["yg"], cache[i],
+                                used[i], title=title)
         fig6_figure(stage / "fig6.png", first["xg"], first["yg"], stacks["rho"], stacks["ke"], t_used)
     return record
 
@@ -128,8 +98,6 @@ def entropy_workflow(run_dir, out_dir, h: float = 3.0, every: int = 1, volume_ra
     ideal-gas reference ``ln(volume_ratio)``, ln 4 for Hoover's expansion)
     and ``entropy.png``.  Returns the entropy.json record.
     """
-    from ..plotting_fields import entropy_figure
-
     if not volume_ratio > 0:
         raise InputError(f"volume_ratio must be positive; got {volume_ratio}")
     run_dir = Path(run_dir)
@@ -161,8 +129,6 @@ def entropy_workflow(run_dir, out_dir, h: float = 3.0, every: int = 1, volume_ra
 
 def partition_workflow(run_dir, out_dir, tail: float = 0.25) -> dict:
     """K/N and Phi/N against time with their plateau and the mean-field values: ``partition.json``, ``partition.png``."""
-    from ..plotting_fields import partition_figure
-
     run_dir = Path(run_dir)
     with staged(out_dir) as stage:
         part = energy_partition(run_dir, tail=tail)

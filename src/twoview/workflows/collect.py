@@ -5,10 +5,10 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from ..engines.common import finish_run
 from ..engines.lammps.engine import scan_thermo
 from ..errors import InputError
-from ..scene.loader import load_scene
+from ..scenes import load_scene
+from .run import finish_run
 
 
 def _wall_seconds(log: Path) -> float | None:

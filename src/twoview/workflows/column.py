@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.column import column_series, front_speed
+from ..analysis.frames import snapshots
 from ..errors import InputError
 from ..physics.column import hydrostatic_height, lattice_sound_speed
 from ..plotting import fig9_figure
 from ..rundir import read_summary, staged, write_json
-from ..scene.loader import load_scene
-from ..trajio import iter_frames
+from ..scenes import load_scene
 
 
 def column_workflow(run_dir, out_dir, times=None) -> dict:
@@ -28,12 +28,7 @@ def column_workflow(run_dir, out_dir, times=None) -> dict:
     t_rel = scene.control("lateral_release").at_step * scene.run.dt
     if times is None:  # the paper's: the collapse interval in quarters
         times = list(np.linspace(t_rel, scene.run.time, 5))
-    frames = {}
-    for fr in iter_frames(run_dir / "traj.dump"):
-        t = fr.step * scene.run.dt
-        for want in times:
-            if want not in frames or abs(t - want) < abs(frames[want][0] - want):
-                frames[want] = (t, fr.x[:, :2].copy())
+    frames = snapshots(run_dir, scene.run.dt, times)
     with staged(out_dir) as stage:
         record = {"run": str(run_dir), "engine": summary["engine"], "equilibrated_height": s["height"],
                   "bulk_density": s["bulk_density"], "hydrostatic_estimate": hydro,
@@ -43,5 +38,5 @@ def column_workflow(run_dir, out_dir, times=None) -> dict:
                   "collapse": {k: s[k].tolist() for k in ("time", "half_width", "void_count", "void_area",
                                                           "evaporated")}}
         write_json(stage / "column.json", record)
-        fig9_figure(stage / "fig9.png", [frames[t] for t in times], s, hydro)
+        fig9_figure(stage / "fig9.png", frames, s, hydro)
     return record

@@ -7,13 +7,13 @@ each run, and I(t) (twoview.analysis.mixing) for all of them.
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 from ..analysis.mixing import interpenetration_series
 from ..errors import InputError
 from ..plotting import fig8_figure
 from ..rundir import read_summary, staged, write_json
+from .analysis import run_h
 
 
 def _label(run_dir: Path) -> str:
@@ -26,15 +26,7 @@ def interpenetration_workflow(run_dirs, out_dir, h: float | None = None) -> dict
     runs = [Path(d) for d in run_dirs]
     if not runs:
         raise InputError("give at least one run directory")
-    series = {}
-    for d in runs:
-        hh = h
-        if hh is None:
-            try:
-                hh = float(tomllib.loads((d / "scene.toml").read_text())["parameters"]["h"])
-            except (OSError, KeyError, tomllib.TOMLDecodeError):
-                hh = 3.0
-        series[_label(d)] = interpenetration_series(d, hh)
+    series = {_label(d): interpenetration_series(d, run_h(d, h)) for d in runs}
     with staged(out_dir) as stage:
         record = {"measure": "mass-weighted mixing entropy of the two labels on cells about h wide, / ln 2 "
                              "(0 unmixed, 1 fully mixed)",

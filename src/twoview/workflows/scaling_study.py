@@ -14,13 +14,12 @@ import os
 
 import numpy as np
 
-from ..engines.lammps.deck import write_deck
-from ..engines.lammps.execute import time_steps as lammps_time_steps
-from ..engines.reference.engine import time_steps as reference_time_steps
+from ..engines import get_engine
 from ..errors import InputError
 from ..plotting import loglog_fit_figure
 from ..rundir import staged, write_json
-from ..scene.loader import load_scene
+from ..scenes import load_scene
+from .run import prepare
 
 
 def fit_exponent(n, cost) -> float | None:
@@ -37,14 +36,14 @@ def run_scaling_study(spec: str, sets, sizes, out_dir, steps: int = 50, ranks=(1
     rows = []
     with staged(out_dir) as stage:
         for n, scene in zip(sizes, scenes):
-            ref_step, ref_eval = reference_time_steps(scene, steps)
-            lscene = load_scene(spec, [*sets, f"n={n}"], {"integrator": "verlet"})
-            deck = write_deck(lscene)
+            ref = get_engine("reference").step_cost(scene, stage, steps)
+            ref_step, ref_eval = ref["seconds_per_step"], ref["seconds_per_force_evaluation"]
+            lscene, _ = prepare(load_scene(spec, [*sets, f"n={n}"], {"integrator": "verlet"}), "lammps")
             lmp = {}
             for r in ranks:
                 folder = stage / f"lammps-n{n}-np{r}"
                 folder.mkdir()
-                lmp[r] = lammps_time_steps(deck, folder, steps, r)
+                lmp[r] = get_engine("lammps").step_cost(lscene, folder, steps, r)["seconds_per_step"]
             row = {"n": n, "steps": steps, "reference_integrator": integrator,
                    "reference_seconds_per_step": ref_step, "reference_seconds_per_force_evaluation": ref_eval,
                    "lammps_seconds_per_step": {str(r): t for r, t in lmp.items()},

@@ -13,11 +13,11 @@ import dataclasses
 
 from ..analysis.entropy import entropy_series
 from ..analysis.partition import energy_partition
-from ..engines import run_scene
 from ..errors import InputError
 from ..plotting import sizes_entropy_figure
 from ..rundir import staged, write_json
-from ..scene.loader import load_scene
+from ..scenes import load_scene
+from .run import prepare, run_scene
 
 DEFAULT_SIZES = (1024, 2304, 4096, 9216, 16384)
 
@@ -30,9 +30,9 @@ def run_size_study(spec: str, sets, sizes, out_dir, engine: str = "lammps", inte
     base = load_scene(spec, sets)
     if "n" not in base.parameters:
         raise InputError(f"scene {base.name} has no parameter n; the size study needs one")
-    if engine == "lammps" and integrator is None:
-        integrator = "verlet"
-    scenes = [load_scene(spec, [*sets, f"n={n}"], {"integrator": integrator}) for n in sizes]  # validate all first
+    fixed = ("integrator",) if integrator is not None else ()
+    scenes = [prepare(load_scene(spec, [*sets, f"n={n}"], {"integrator": integrator}), engine, fixed)[0]
+              for n in sizes]  # validate all first
     rows, curves = [], {}
     with staged(out_dir) as stage:
         (stage / "runs").mkdir()
@@ -40,7 +40,7 @@ def run_size_study(spec: str, sets, sizes, out_dir, engine: str = "lammps", inte
             every = max(1, scene.run.steps // frames)
             scene = dataclasses.replace(scene, outputs=dataclasses.replace(scene.outputs, dump_every=every))
             run_dir = stage / "runs" / f"n{n}"
-            s = run_scene(scene, run_dir, engine, progress=progress)
+            s = run_scene(scene, run_dir, engine, progress=progress, fixed=fixed)
             part = energy_partition(run_dir)
             h = scene.parameters.get("h", 3.0)
             ent = entropy_series(run_dir, h)

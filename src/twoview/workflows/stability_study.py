@@ -7,19 +7,18 @@ beyond the watch bound (100% of the energy scale), no atoms or bond partners
 lost by LAMMPS.  From the scene's dt the step is doubled until a trial fails
 (or halved until one succeeds), then the bracket is bisected; at most
 ``max_runs`` trials per pair.  Where linear theory applies (the chain), the
-builder's ``stability_theory(params, integrator)`` gives the expected limit.
+builder's ``stability_theory(params, integrator)`` hook gives the expected limit.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from ..engines import run_scene
 from ..errors import InputError
 from ..plotting import stability_figure
 from ..rundir import staged, write_json
-from ..scene.loader import load_scene
-from ..scenes import get_builder
+from ..scenes import get_builder, load_scene
+from .run import run_scene
 from .timestep_study import PAIRS
 
 
@@ -54,7 +53,7 @@ def run_stability_study(spec: str, sets, out_dir, steps: int | None = None, pair
                         rel_tol: float = 1e-4, progress: bool = True) -> dict:
     base = load_scene(spec, sets)
     builder = get_builder(base.builder)
-    steps = int(steps or getattr(builder, "STABILITY_STEPS", 1000))
+    steps = int(steps or builder.stability_steps)
     if max_runs < 2:
         raise InputError("--runs must be at least 2")
     rows, trials = [], []
@@ -66,7 +65,7 @@ def run_stability_study(spec: str, sets, out_dir, steps: int | None = None, pair
                 scene = dataclasses.replace(scene, outputs=dataclasses.replace(
                     scene.outputs, dump_every=steps, thermo_every=max(1, steps // 200)))
                 run_dir = stage / "runs" / f"{engine}-{integrator}-dt{dt:.8g}"
-                s = run_scene(scene, run_dir, engine, progress=False)
+                s = run_scene(scene, run_dir, engine, progress=False, fixed=("integrator",), analyses=False)
                 trials.append({"engine": engine, "integrator": integrator, "dt": dt, "status": s["status"],
                                "steps_completed": s["steps_completed"],
                                "max_abs_rel_error": s["energy"]["max_abs_rel_error"], "message": s["message"]})
@@ -75,8 +74,7 @@ def run_stability_study(spec: str, sets, out_dir, steps: int | None = None, pair
                 return s["status"] == "ok"
 
             lo, hi, runs = _bisect(trial, base.run.dt, max_runs, rel_tol)
-            theory = builder.stability_theory(base.parameters, integrator) \
-                if hasattr(builder, "stability_theory") else None
+            theory = builder.stability_theory(base.parameters, integrator)
             rows.append({"engine": engine, "integrator": integrator, "max_stable_dt": lo, "first_unstable_dt": hi,
                          "theory_dt": theory, "runs": runs,
                          "relative_difference_from_theory": (None if theory is None or lo is None

@@ -25,20 +25,14 @@ from ..engines.lammps.tabulation import pair_force_error, set_positions
 from ..errors import InputError
 from ..plotting import table_study_figure
 from ..rundir import staged, write_json
-from ..scene.loader import load_scene
+from ..scenes import load_scene
 
 
-def _variant(scene, representation, points=0, style="linear", spacing="rsq"):
-    out = []
-    for o in scene.interactions:
-        if o.kind == "pair":
-            out.append(dataclasses.replace(o, representation=representation, table_points=points,
-                                           table_style=style, table_spacing=spacing))
-        elif o.kind == "harmonic_bonds":
-            out.append(dataclasses.replace(o, representation=representation, table_points=points, table_style=style))
-        else:
-            out.append(o)
-    return dataclasses.replace(scene, interactions=tuple(out))
+def _variant(scene, representation, points=10, style="linear", spacing="rsq"):
+    """The scene with its LAMMPS representation replaced (pairs and bonds alike; bond tables are uniform in r)."""
+    return dataclasses.replace(scene, lammps=dataclasses.replace(scene.lammps, potential=representation,
+                                                                 table_points=points, table_style=style,
+                                                                 table_spacing=spacing))
 
 
 def _measure(scene, configs: dict, cost_steps: int) -> dict:

@@ -25,73 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.tradeoff import ROUNDOFF_FLOOR, advice, crossover, fit_slope, pareto_front
 from ..compare import compare_runs
-from ..engines import run_scene
 from ..errors import InputError
 from ..plotting import loglog_fit_figure, pareto_figure
 from ..rundir import staged, write_json
-from ..scene.loader import load_scene
-from ..scenes import get_builder
+from ..scenes import get_builder, load_scene
+from .run import run_scene
 
 PAIRS = (("reference", "rk4"), ("reference", "verlet"), ("lammps", "verlet"))
-ROUNDOFF_FLOOR = 1e-15  # per step, relative energy error attributable to double-precision rounding
 CONVERGED = {"reference": ("rk4", 8), "lammps": ("verlet", 16)}  # integrator and dt_min divisor
-TARGETS = (1e-3, 1e-6, 1e-9)
-
-
-def fit_slope(dt, err, steps) -> tuple[float, float, list[float]] | None:
-    """(slope, intercept, dts used) of log10|err| = intercept + slope log10 dt, over points above the floor."""
-    dt, err, steps = (np.asarray(a, float) for a in (dt, err, steps))
-    use = np.isfinite(err) & (np.abs(err) > ROUNDOFF_FLOOR * steps)
-    if use.sum() < 2:
-        return None
-    s, c = np.polyfit(np.log10(dt[use]), np.log10(np.abs(err[use])), 1)
-    return float(s), float(c), dt[use].tolist()
-
-
-def pareto_front(rows: list, key: str) -> list[int]:
-    """Indices of the rows not beaten in both cost (force evaluations) and error ``key``."""
-    order = sorted((i for i, r in enumerate(rows) if r.get(key) is not None and r["status"] == "ok"),
-                   key=lambda i: (rows[i]["force_evaluations"], rows[i][key]))
-    front, best = [], np.inf
-    for i in order:
-        if rows[i][key] < best:
-            front.append(i)
-            best = rows[i][key]
-    return front
-
-
-def crossover(rows: list, key: str, engine: str = "reference") -> dict | None:
-    """Error below which RK4 costs fewer force evaluations than Verlet, from power-law fits of error vs cost."""
-    fits = {}
-    for integ in ("rk4", "verlet"):
-        sel = [r for r in rows if (r["engine"], r["integrator"]) == (engine, integ) and r["status"] == "ok"
-               and r.get(key) and r[key] > ROUNDOFF_FLOOR * r["steps"]]
-        if len(sel) < 2:
-            return None
-        b, a = np.polyfit(np.log10([r["force_evaluations"] for r in sel]), np.log10([r[key] for r in sel]), 1)
-        fits[integ] = (float(a), float(b))
-    (a4, b4), (a2, b2) = fits["rk4"], fits["verlet"]
-    if abs(b4 - b2) < 1e-12:
-        return None
-    logc = (a2 - a4) / (b4 - b2)
-    return {"error": float(10 ** (a4 + b4 * logc)), "force_evaluations": float(10**logc),
-            "fits": {k: {"intercept": v[0], "slope": v[1]} for k, v in fits.items()},
-            "meaning": f"below this {key}, RK4 reaches a given accuracy with fewer force evaluations than Verlet"}
-
-
-def advice(rows: list, key: str, what: str) -> list[str]:
-    out = []
-    for target in TARGETS:
-        ok = [r for r in rows if r["status"] == "ok" and r.get(key) is not None and r[key] <= target]
-        if not ok:
-            out.append(f"for {what} below {target:g}: no run in this study reached it")
-            continue
-        best = min(ok, key=lambda r: r["wall_seconds"])
-        out.append(f"for {what} below {target:g}, use {best['engine']}/{best['integrator']} at dt = {best['dt']:g}: "
-                   f"measured {best[key]:.2g}, {best['wall_seconds']:.3g} s and {best['force_evaluations']} force "
-                   f"evaluations over t = {best['time']:g}")
-    return out
 
 
 def run_study(spec: str, sets, dts, out_dir, time: float | None = None, pairs=PAIRS, progress=True) -> dict:
@@ -100,8 +43,8 @@ def run_study(spec: str, sets, dts, out_dir, time: float | None = None, pairs=PA
         raise InputError("--dt needs a list of positive timesteps, e.g. --dt 0.01,0.02,0.04")
     base = load_scene(spec, sets)
     builder = get_builder(base.builder)
-    horizon = time if time is not None else (builder.suggested_horizon(base.parameters)
-                                             if hasattr(builder, "suggested_horizon") else base.run.time)
+    suggested = builder.suggested_horizon(base.parameters)
+    horizon = time if time is not None else (suggested if suggested is not None else base.run.time)
     for dt in dts:
         k = horizon / dt
         if abs(k - round(k)) > 1e-6 * max(k, 1.0):
@@ -114,7 +57,7 @@ def run_study(spec: str, sets, dts, out_dir, time: float | None = None, pairs=PA
         scene = load_scene(spec, sets, {"dt": dt, "time": horizon, "integrator": integrator})
         scene = dataclasses.replace(scene, outputs=dataclasses.replace(scene.outputs, dump_every=scene.run.steps))
         run_dir = stage / "runs" / tag
-        return run_dir, run_scene(scene, run_dir, engine, progress=progress)
+        return run_dir, run_scene(scene, run_dir, engine, progress=progress, fixed=("integrator",))
 
     with staged(out_dir) as stage:
         (stage / "runs").mkdir()
@@ -149,7 +92,7 @@ def run_study(spec: str, sets, dts, out_dir, time: float | None = None, pairs=PA
             "study": "timestep", "scene": base.name, "time": horizon,
             "horizon_choice": ("given with --time" if time is not None else
                                "the scene builder's suggested horizon (inside the Lyapunov horizon)"
-                               if hasattr(builder, "suggested_horizon") else "the scene's own duration"),
+                               if suggested is not None else "the scene's own duration"),
             "error_measure": "max over the run of |E(t) - E(0)| / |E(0)| (max_abs_rel_error)",
             "trajectory_error_measure": "max over particles of |x - x_converged| at the horizon, minimum image; "
                                         "converged run: " + "; ".join(f"{e}: {c[1]} at dt = {c[2]:g}"

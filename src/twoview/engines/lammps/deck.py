@@ -2,14 +2,15 @@
 
 The deck is self-contained: ``lmp -in in.lmp`` (or ``mpiexec -np N lmp -in
 in.lmp``) in the run directory writes ``thermo.csv`` and ``traj.dump`` in the
-common run-directory format.  Only what the scene contains is emitted.  Every
-number is written with ``repr`` (full precision); the only user text, the
-title, is re-checked here and written into a comment line.
+common run-directory format.  Only what the scene contains is emitted, in the
+representation its ``[lammps]`` options ask for.  Every number is written with
+``repr`` (full precision); the only user text, the title, is re-checked here
+and written into a comment line.  Smooth-particle scenes go to
+:mod:`twoview.engines.lammps.sph_deck`, or run as the molecular dynamics they
+are exactly (:func:`twoview.engines.lammps.capabilities.md_equivalent`).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -17,107 +18,31 @@ from ... import __version__
 from ...errors import EngineUnavailable
 from ...physics.bonds import HarmonicSpring, lammps_bond_coeff
 from ...physics.potentials import make_potential
-from .tables import bond_table_text, table_text
+from ...physics.spam_eam import setfl_text
 from ...safe_text import check_title
+from ...space import minimum_image
+from .capabilities import md_equivalent, unsupported
+from .commands import Deck, embedded_state, num, output_commands
+from .sph_deck import write_sph_deck
+from .tables import bond_table_text, table_text
 
-SUPPORTED = {"harmonic_bonds", "pair", "eam", "gravity", "mirror_wall", "kinetic_control", "lateral_release"}
-DUMP_COLUMNS = "id type x y z vx vy vz"
-
-
-def num(x) -> str:
-    """A float as LAMMPS should read it: full precision, never ``np.float64(...)``."""
-    return repr(float(x))
-
-
-@dataclass
-class Deck:
-    """``setup`` commands, then ``run steps``, then ``after`` commands; ``data`` is data.lmp."""
-
-    setup: list[str]
-    steps: int
-    data: str
-    dt: float
-    thermo_every: int
-    dump_every: int
-    files: dict = field(default_factory=dict)
-    lepton: bool = False  # a pair potential is evaluated by pair_style lepton
-    dump_columns: str = DUMP_COLUMNS
-    dump_names: str = ""  # dump_modify colname pairs for computed columns
-    single_run: bool = False  # must run as one `run N` (fix sph resets its velocity estimate at each run)
-    pe_offset: float = 0.0  # added to LAMMPS's pe in thermo.csv (an exact route whose energy zero differs)
-    phases: list = field(default_factory=list)  # [(steps, commands before)]; empty: one phase of `steps`
-    watch_from: int = 0  # the energy bound applies from this step (a thermostat acts before it)
-
-    def final_output(self, step: int) -> list[str]:
-        """Commands that add the row and frame of ``step`` when the regular output skipped it."""
-        out = []
-        if step % self.thermo_every:
-            out.append(f"print {thermo_print_text(self.pe_offset)} append thermo.csv screen no")
-        if step % self.dump_every:
-            out.append(f"write_dump all custom traj.dump {self.dump_columns} modify sort id format float %.17g "
-                       f"{self.dump_names}append yes")
-        return out
-
-    @property
-    def after(self) -> list[str]:
-        return self.final_output(self.steps)
-
-    def bare_setup(self) -> list[str]:
-        """The setup without per-step output (no thermo.csv, no dump): for timing and force measurements."""
-        return [ln for ln in self.setup if not ln.startswith(("fix twv_thermo", "dump", "thermo "))] + ["thermo 0"]
-
-    def run_phases(self) -> list:
-        return self.phases or [(self.steps, [])]
-
-    @property
-    def text(self) -> str:
-        body = []
-        for n, pre in self.run_phases():
-            body += [*pre, f"run {n}"]
-        return "\n".join([*self.setup, *body, *self.after]) + "\n"
-
-    def write(self, folder) -> None:
-        (folder / "in.lmp").write_text(self.text)
-        (folder / "data.lmp").write_text(self.data)
-        for name, body in self.files.items():
-            (folder / name).write_text(body)
+__all__ = ["Deck", "write_deck", "write_md_deck"]
 
 
-def check_supported(scene) -> None:
-    missing = [k for k in scene.kinds() if k not in SUPPORTED]
-    if missing:
-        raise EngineUnavailable(f"the LAMMPS engine cannot express: {', '.join(missing)}")
-    if scene.run.integrator != "verlet":
-        raise EngineUnavailable(
-            f"the LAMMPS engine integrates with velocity Verlet (fix nve) only, not {scene.run.integrator}; "
-            "use --integrator verlet, or --engine reference for rk4")
-    for t in np.unique(scene.particles.types):
-        if np.ptp(scene.particles.masses[scene.particles.types == t]) != 0:
-            raise EngineUnavailable(f"particles of type {t} have different masses; LAMMPS masses are per type")
-
-
-def _wrap(x: np.ndarray, lo, hi, periodic):
-    """Fold positions into the box on periodic axes; return positions and image flags."""
-    x = x.copy()
-    img = np.zeros(x.shape, dtype=np.int64)
-    for k in range(3):
-        if periodic[k]:
-            length = hi[k] - lo[k]
-            img[:, k] = np.floor((x[:, k] - lo[k]) / length).astype(np.int64)
-            x[:, k] -= img[:, k] * length
-    return x, img
-
-
-def embedded_state(scene):
-    """(lo, hi, periodic, positions (N, 3) folded into the box, velocities (N, 3), image flags (N, 3))."""
-    p = scene.particles
-    lo, hi, per = scene.box.embedded()
-    x3 = np.zeros((p.n, 3))
-    v3 = np.zeros((p.n, 3))
-    x3[:, : scene.dimension] = p.positions
-    v3[:, : scene.dimension] = p.velocities
-    x3, img = _wrap(x3, lo, hi, per)
-    return lo, hi, per, x3, v3, img
+def write_deck(scene) -> Deck:
+    """The deck for ``scene``, or EngineUnavailable naming everything LAMMPS cannot do."""
+    reasons = unsupported(scene)
+    if reasons:
+        raise EngineUnavailable(f"the lammps engine cannot run scene {scene.name}: " + "; ".join(reasons))
+    sph = next((o for o in scene.interactions if o.kind == "spam"), None)
+    if sph is None:
+        return write_md_deck(scene)
+    route = md_equivalent(scene, sph)
+    if route is None:
+        return write_sph_deck(scene)
+    deck = write_md_deck(*route)
+    deck.setup.insert(1, "# Exact MD route for a SPAM scene: same trajectories as the smooth-particle equations.")
+    return deck
 
 
 def data_file(scene) -> str:
@@ -152,45 +77,17 @@ def data_file(scene) -> str:
 
 
 def _max_bond_length(scene) -> float:
-    lengths = scene.box.lengths
     best = 0.0
     for b in scene.interactions:
         if b.kind == "harmonic_bonds":
-            d = scene.particles.positions[b.pairs[:, 0]] - scene.particles.positions[b.pairs[:, 1]]
-            for k, per in enumerate(scene.box.periodic):
-                if per:
-                    d[:, k] -= lengths[k] * np.round(d[:, k] / lengths[k])
+            d = minimum_image(scene.particles.positions[b.pairs[:, 0]] - scene.particles.positions[b.pairs[:, 1]],
+                              scene.box.lengths, scene.box.periodic)
             best = max(best, float(np.max(np.linalg.norm(d, axis=1))), b.r0)
     return best
 
 
-def output_commands(t_every: int, d_every: int, steps: int, columns: str = DUMP_COLUMNS, names: str = "",
-                    pe_offset: float = 0.0) -> list[str]:
-    """thermo.csv (fix print, full precision), traj.dump and the log's thermo, common to every deck."""
-    return [
-        f"fix twv_thermo all print {t_every} {thermo_print_text(pe_offset)} file thermo.csv screen no "
-        '"title" "step,time,ke,pe,etotal"',
-        f"dump twv_traj all custom {d_every} traj.dump {columns}",
-        f"dump_modify twv_traj sort id format float %.17g {names}".rstrip(),
-        "thermo_style custom step time ke pe etotal",
-        "thermo_modify norm no",
-        f"thermo {max(1, steps // 10)}",
-    ]
-
-
-def thermo_print_text(pe_offset: float = 0.0) -> str:
-    # etotal is summed inside $(): a v_ variable would pass through a 15-digit string.
-    pe = f"c_twv_pe+{float(pe_offset)!r}" if pe_offset else "c_twv_pe"
-    return f'"$(step),$(time:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)"'
-
-
-def write_deck(scene, pe_offset: float = 0.0) -> Deck:
-    """Build the deck for ``scene``, or raise EngineUnavailable naming what LAMMPS cannot do."""
-    if "spam" in scene.kinds():
-        from .sph_deck import write_sph_deck
-
-        return write_sph_deck(scene)
-    check_supported(scene)
+def write_md_deck(scene, pe_offset: float = 0.0) -> Deck:
+    """The deck of a molecular-dynamics scene (fix nve); LAMMPS's pe plus ``pe_offset`` goes to thermo.csv."""
     title = check_title(scene.title)
     lo, hi, per = scene.box.embedded()
     dim = max(2, scene.dimension)
@@ -211,17 +108,16 @@ def write_deck(scene, pe_offset: float = 0.0) -> Deck:
     if scene.dimension == 1:
         setup.append("# One-dimensional scene on the x axis of a 2D box: all y = 0, and bond forces act along x only.")
     files = {}
-    if len({b.representation for b in bonds}) > 1 or len({(b.table_style, b.table_points) for b in bonds}) > 1:
-        raise EngineUnavailable("the LAMMPS engine writes all bonds of a scene in one representation")
+    opt = scene.lammps
     for bt, b in enumerate(bonds, start=1):
-        if b.representation == "table":
+        if opt.potential == "table":
             if bt == 1:
-                setup.append(f"bond_style table {b.table_style} {b.table_points}")
+                setup.append(f"bond_style table {opt.table_style} {opt.table_points}")
             fname = f"bond{bt}.table"
-            files[fname] = bond_table_text(HarmonicSpring(b.k, b.r0), "HARMONIC", b.table_points,
+            files[fname] = bond_table_text(HarmonicSpring(b.k, b.r0), "HARMONIC", opt.table_points,
                                            f"harmonic bond k={b.k} r0={b.r0}, written by twoview {__version__}")
             setup.append(f"bond_coeff {bt} {fname} HARMONIC   # phi = (k/2)(r - r0)^2, k = {num(b.k)}, "
-                         f"{b.table_points}-point table")
+                         f"{opt.table_points}-point table")
             continue
         if bt == 1:
             setup.append("bond_style harmonic")
@@ -229,26 +125,22 @@ def write_deck(scene, pe_offset: float = 0.0) -> Deck:
                      f"   # phi = (k/2)(r - r0)^2 with k = {num(b.k)}; LAMMPS's K = k/2")
     pairs = [o for o in scene.interactions if o.kind == "pair"]
     skin = 0.3
-    if len(pairs) > 1:
-        raise EngineUnavailable("the LAMMPS engine writes one pair potential, acting between all particle types")
     for pair in pairs:
         pot = make_potential(pair)
         rc = num(pair.cutoff)
         skin = float(f"{0.3 * float(pair.cutoff):.6g}")  # as the reference engine's neighbour list
-        if pair.representation == "exact":
+        if opt.potential == "exact":
             setup += [f"pair_style lepton {rc}",
                       f'pair_coeff * * "{pot.lepton()}" {rc}   # {pair.name} potential, exact expression']
         else:
             fname, key = f"{pair.name}.table", pair.name.upper()
-            files[fname] = table_text(pot, key, pair.table_points, pair.table_rlo, pair.table_spacing,
+            files[fname] = table_text(pot, key, opt.table_points, opt.table_inner, opt.table_spacing,
                                       f"{pair.name} potential, " + " ".join(f"{k}={v}" for k, v in pair.params)
                                       + f", written by twoview {__version__}")
-            setup += [f"pair_style table {pair.table_style} {pair.table_points}",
+            setup += [f"pair_style table {opt.table_style} {opt.table_points}",
                       f"pair_coeff * * {fname} {key} {rc}   # {pair.name} potential, "
-                      f"{pair.table_points}-point {pair.table_spacing} table, inner cutoff {num(pair.table_rlo)}"]
+                      f"{opt.table_points}-point {opt.table_spacing} table, inner cutoff {num(opt.table_inner)}"]
     for eam in (o for o in scene.interactions if o.kind == "eam"):
-        from ...physics.spam_eam import setfl_text
-
         files["spam.eam.alloy"] = setfl_text(eam.h, eam.mass, eam.rho_max, title=f"twoview {__version__}")
         skin = float(f"{0.3 * eam.h:.6g}")
         setup += ["pair_style eam/alloy",
@@ -300,5 +192,5 @@ def write_deck(scene, pe_offset: float = 0.0) -> Deck:
     setup += output_commands(t_every, d_every, steps, pe_offset=pe_offset)
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
                 thermo_every=t_every, dump_every=d_every, files=files,
-                lepton=any(getattr(p, "representation", "") == "exact" for p in pairs), pe_offset=pe_offset,
+                lepton=opt.potential == "exact" and any(p.kind == "pair" for p in pairs), pe_offset=pe_offset,
                 phases=phases if len(phases) > 1 else [], watch_from=watch_from)

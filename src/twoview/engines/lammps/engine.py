@@ -1,61 +1,75 @@
-"""Run a scene on LAMMPS: write the deck, execute it, and finish the run directory."""
+"""The LAMMPS engine: write the deck, execute it (Python API or mpiexec), report how it went."""
 
 from __future__ import annotations
 
+import dataclasses
+from pathlib import Path
 
 from ...errors import EngineError
-from ...rundir import staged
-from ..common import finish_run
+from ..base import Engine, RunResult
+from .capabilities import unsupported
 from .deck import write_deck
-from .execute import _first_bad, run_inprocess, run_mpiexec
+from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
 from .tabulation import pair_force_error
+
+VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with velocity Verlet (fix nve), "
+               "so this run uses verlet")
 
 
 def scan_thermo(folder, dt: float) -> tuple[str, str]:
     """Status from thermo.csv after a run that could not be watched (mpiexec, bare lmp)."""
-    bad = _first_bad(folder, dt)
+    bad = first_bad(Path(folder), dt)
     return ("unstable", bad) if bad else ("ok", "")
 
 
-def potential_record(scene, ex) -> dict:
-    """How LAMMPS represented each pair potential, and its measured force error."""
-    pairs = [o for o in scene.interactions if o.kind == "pair"]
-    if not pairs:
+def potential_record(scene, measurements) -> dict:
+    """How LAMMPS represented the pair potential, and its measured force error."""
+    if not any(o.kind == "pair" for o in scene.interactions):
         return {}
-    p = pairs[0]
-    rec = {"representation": p.representation}
-    if p.representation == "table":
-        rec.update(points=p.table_points, style=p.table_style, spacing=p.table_spacing, inner_cutoff=p.table_rlo)
-    rec["force_error"] = ex.measurements or "not measured (run under mpiexec)"
+    opt = scene.lammps
+    rec = {"representation": opt.potential}
+    if opt.potential == "table":
+        rec.update(points=opt.table_points, style=opt.table_style, spacing=opt.table_spacing,
+                   inner_cutoff=opt.table_inner)
+    rec["force_error"] = measurements or "not measured (run under mpiexec)"
     return {"potential": rec}
 
 
-def run(scene, out_dir, np_ranks: int = 1, progress: bool = True) -> dict:
-    deck = write_deck(scene)
-    version = lammps_version()
-    label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {np_ranks})" if np_ranks > 1 else "")
-    error = None
-    with staged(out_dir) as stage:
-        deck.write(stage)
+class LammpsEngine(Engine):
+    name = "lammps"
+    max_ranks = 4096
+    integrators = ("verlet",)
+
+    def unsupported(self, scene) -> list[str]:
+        return unsupported(scene)
+
+    def prepare(self, scene, fixed: frozenset = frozenset()):
+        """A scene whose integrator is rk4 runs with velocity Verlet (fix nve), unless the user asked for rk4."""
+        if scene.run.integrator == "rk4" and "integrator" not in fixed:
+            return dataclasses.replace(scene, run=dataclasses.replace(scene.run, integrator="verlet")), [VERLET_NOTE]
+        return scene, []
+
+    def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True) -> RunResult:
+        folder = Path(folder)
+        deck = write_deck(scene)
+        version = lammps_version()
+        label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {ranks})" if ranks > 1 else "")
+        deck.write(folder)
         try:
-            if np_ranks > 1:
-                ex = run_mpiexec(deck, stage, np_ranks, label, progress)
-                ex.status, ex.message = scan_thermo(stage, scene.run.dt)
+            if ranks > 1:
+                ex = run_mpiexec(deck, folder, ranks, label, progress)
+                ex.status, ex.message = scan_thermo(folder, scene.run.dt)
             else:
-                pairs = [o for o in scene.interactions if o.kind == "pair"]
+                pairs = any(o.kind == "pair" for o in scene.interactions)
                 measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None
-                ex = run_inprocess(deck, stage, label, progress, measure=measure)
+                ex = run_inprocess(deck, folder, label, progress, measure=measure)
         except EngineError as err:
-            # Keep the deck and log.lammps for inspection, with a summary that says what failed.
-            error = EngineError(f"{err} (deck and log.lammps kept in {out_dir})")
-            summary = finish_run(scene, stage, engine="lammps", wall_seconds=None, force_evaluations=0,
-                                 status="error", message=str(err), lammps_version=version,
-                                 extra={"ranks": np_ranks})
-        else:
-            summary = finish_run(scene, stage, engine="lammps", wall_seconds=ex.wall_seconds,
-                                 force_evaluations=ex.force_evaluations, status=ex.status, message=ex.message,
-                                 lammps_version=version, extra={"ranks": np_ranks, **potential_record(scene, ex)})
-    if error is not None:
-        raise error
-    return summary
+            return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
+        return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,
+                         extra={"ranks": ranks, **potential_record(scene, ex.measurements)})
+
+    def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
+        """Seconds per fix nve step without output (one force evaluation a step)."""
+        t = time_steps(write_deck(scene), Path(folder), steps, ranks)
+        return {"seconds_per_step": t, "seconds_per_force_evaluation": t}

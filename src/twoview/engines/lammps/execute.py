@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...errors import EngineError
-from ...monitor import Progress, check_energy, energy_scale
+from ...monitor import Progress, check_energy, energy_scale, first_bad_row
+from ...rundir import read_thermo, thermo_first_row, thermo_last_step
 from .loader import executable, lammps_class
 
 
@@ -84,14 +85,14 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             ke = lmp.extract_compute("twv_ke", 0, 0)
             pe = lmp.extract_compute("twv_pe", 0, 0)
             if e0 is None or (deck.watch_from and done - m < deck.watch_from <= done):
-                e0 = (ke + pe, ke, pe) if e0 is not None else _first_energy(folder)
+                e0 = (ke + pe, ke, pe) if e0 is not None else thermo_first_row(folder)
                 scale = energy_scale(*e0)
             if done <= deck.watch_from:
                 bad = None if math.isfinite(ke + pe) else check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
             else:
                 bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
             if bad:
-                status, message = "unstable", _first_bad(folder, float(deck.dt)) or bad
+                status, message = "unstable", first_bad(folder, float(deck.dt)) or bad
                 if "non-finite" in message and deck.lepton:
                     message = message.split(": the integration")[0] + ": " + LEPTON_HINT
                 break
@@ -164,25 +165,9 @@ def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
     return float(m[1]) / int(m[3])
 
 
-def _first_bad(folder: Path, dt: float) -> str | None:
-    """The message for the first row of thermo.csv that is non-finite or beyond the energy bound."""
-    from ...rundir import read_thermo
-
-    th = read_thermo(folder)
-    scale = energy_scale(th["etotal"][0], th["ke"][0], th["pe"][0])
-    for step, e in zip(th["step"], th["etotal"]):
-        bad = check_energy(int(step), float(e), float(th["etotal"][0]), scale, dt)
-        if bad:
-            return bad
-    return None
-
-
-def _first_energy(folder: Path) -> tuple[float, float, float]:
-    """(E0, K0, Phi0) from the first row of thermo.csv."""
-    with open(folder / "thermo.csv") as fh:
-        fh.readline()
-        _, _, ke, pe, et = (float(t) for t in fh.readline().split(","))
-    return et, ke, pe
+def first_bad(folder: Path, dt: float) -> str | None:
+    """The message for the first row of the folder's thermo.csv that is non-finite or beyond the energy bound."""
+    return first_bad_row(read_thermo(folder), dt)
 
 
 def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = True) -> Execution:
@@ -196,7 +181,7 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
                                 stdin=subprocess.DEVNULL)
         while proc.poll() is None:
             time.sleep(0.2)
-            bar.update(_last_step(folder / "thermo.csv"))
+            bar.update(thermo_last_step(folder))
     bar.done()
     if proc.returncode != 0:
         text = (folder / "lammps.out").read_text(errors="replace")
@@ -204,15 +189,3 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
         raise EngineError(f"LAMMPS under mpiexec -np {ranks} failed (exit {proc.returncode}): "
                           + (errors[0] if errors else text.strip().splitlines()[-1] if text.strip() else "no output"))
     return Execution("ok", "", deck.steps + 1, time.perf_counter() - t0)
-
-
-def _last_step(path: Path) -> int:
-    try:
-        with open(path, "rb") as fh:
-            fh.seek(0, 2)
-            size = fh.tell()
-            fh.seek(max(0, size - 400))
-            lines = fh.read().decode(errors="replace").strip().splitlines()
-        return int(lines[-1].split(",")[0]) if len(lines) > 1 else 0
-    except (OSError, ValueError, IndexError):
-        return 0

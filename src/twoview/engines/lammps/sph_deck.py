@@ -4,14 +4,14 @@ LAMMPS expresses a SPAM scene exactly when it uses Lucy's kernel (h = the pair
 cutoff), the continuity equation for the density, the ideal-gas equation of
 state with gamma = 1.4 (sph/idealgas) or Tait's (sph/taitwater), Monaghan's
 linear artificial viscosity, optional sph/heatconduction, and fix sph's
-integrator.  Anything else is refused by name:
+integrator.  Anything else is refused by name (twoview.engines.lammps.capabilities):
 
 * Monaghan's trick (XSPH): the SPH package has none (MACHDYN's xsph keyword errors out);
 * summation density: sph/rhosum uses the quartic kernel, not Lucy's, and is
   then still moved by fix sph's continuity half-steps;
 * P = rho^2/2 and P = rho^3 - rho^2 with viscosity or heat flux: no SPH pair
   style has them.  Without those (and without XSPH) both are exactly MD and run
-  that way (``md_route``): Lucy's pair potential, or eam/alloy for the cubic.
+  that way (``capabilities.md_equivalent``): Lucy's pair potential, or eam/alloy for the cubic.
 
 fix sph copies v into its velocity estimate only on owned atoms at the start of
 a run, so ghosts would start with 0: a ``run 0 post no`` before the outputs are
@@ -22,38 +22,12 @@ pe column is the internal energy sum of esph (= sum m e).
 
 from __future__ import annotations
 
-import numpy as np
-
 from ... import __version__
-from ...errors import EngineUnavailable
 from ...safe_text import check_title
-from .deck import Deck, embedded_state, num, output_commands, write_deck
+from .commands import Deck, embedded_state, num, output_commands
 
 DUMP_COLUMNS = "id type x y z vx vy vz c_twv_rho v_twv_e"
 DUMP_NAMES = "colname c_twv_rho rho colname v_twv_e e "
-
-
-def check_sph(scene, sph) -> None:
-    missing = []
-    if sph.xsph:
-        missing.append("Monaghan's trick (XSPH): LAMMPS's SPH package has no XSPH")
-    if sph.kernel != "lucy":
-        missing.append(f"the {sph.kernel} kernel in the force: the SPH pair styles use Lucy's")
-    if sph.density != "continuity":
-        missing.append("summation density with Lucy's kernel: sph/rhosum sums with the quartic kernel")
-    if sph.eos not in ("ideal-gas", "tait"):
-        hint = " (P = rho^2/2 is Lucy-potential MD: run the free-expansion scene on LAMMPS)" \
-            if sph.eos == "hoover-ideal" else ""
-        missing.append(f"the {sph.eos} equation of state{hint}")
-    if scene.run.integrator != "verlet":
-        missing.append(f"integrator {scene.run.integrator}: LAMMPS integrates SPH with fix sph (use verlet)")
-    if len({float(m) for m in scene.particles.masses}) > 1:
-        missing.append("unequal masses: the SPH pair styles use per-type masses")
-    others = [k for k in scene.kinds() if k != "spam"]
-    if others:
-        missing.append("other interactions beside the smooth particles: " + ", ".join(others))
-    if missing:
-        raise EngineUnavailable("the LAMMPS engine cannot express this scene: " + "; ".join(missing))
 
 
 def sph_data_file(scene) -> str:
@@ -71,44 +45,9 @@ def sph_data_file(scene) -> str:
     return "\n".join(out) + "\n"
 
 
-def md_route(scene, sph) -> Deck | None:
-    """The exact molecular-dynamics form of an inviscid, non-conducting SPAM scene without Monaghan's trick.
-
-    P = rho^2/2: P/rho^2 = 1/2 makes it Lucy-potential MD (pair_style lepton, phi = m^2 w); LAMMPS's pe is
-    then the pair energy, which differs from sum m e = sum m rho/2 by the self terms N m^2 w(0)/2, added
-    back in thermo.csv.  P = rho^3 - rho^2 with summation density: pair_style eam/alloy (physics.spam_eam).
-    Both integrate with fix nve, which is the reference's fix-sph-like scheme when forces depend on x only.
-    """
-    import dataclasses
-
-    from ...physics.spam import kernel_w
-    from ...scene.model import EmbeddedAtom, PairPotential
-
-    if sph.xsph or sph.viscosity or sph.conductivity or sph.kernel != "lucy" or scene.run.integrator != "verlet":
-        return None
-    masses = {float(m) for m in scene.particles.masses}
-    if len(masses) != 1:
-        return None
-    m = masses.pop()
-    w0 = float(kernel_w("lucy", np.zeros(1), sph.h, scene.dimension)[0])
-    if sph.eos == "hoover-ideal" and m == 1.0 and scene.dimension == 2:
-        pair = PairPotential(name="lucy", params=(("h", sph.h), ("dim", 2)), cutoff=sph.h, representation="exact")
-        md = dataclasses.replace(scene, interactions=(pair,))
-        return write_deck(md, pe_offset=0.5 * scene.particles.n * m * m * w0)
-    if sph.eos == "cubic" and sph.density == "summation" and sph.density_kernel == "lucy" and scene.dimension == 2:
-        rho = scene.particles.density
-        eam = EmbeddedAtom(name="spam-cubic", h=sph.h, mass=m, rho_max=float(4.0 * np.max(rho)))
-        return write_deck(dataclasses.replace(scene, interactions=(eam,)))
-    return None
-
-
 def write_sph_deck(scene) -> Deck:
+    """The deck of a smooth-particle scene LAMMPS's SPH package expresses (see capabilities.unsupported)."""
     sph = next(o for o in scene.interactions if o.kind == "spam")
-    route = md_route(scene, sph)
-    if route is not None:
-        route.setup.insert(1, "# Exact MD route for a SPAM scene: same trajectories as the smooth-particle equations.")
-        return route
-    check_sph(scene, sph)
     title = check_title(scene.title)
     lo, hi, per = scene.box.embedded()
     steps, t_every, d_every = scene.run.steps, scene.outputs.thermo_every, scene.outputs.dump_every

@@ -2,14 +2,15 @@
 
 For a table this is the tabulation error; for the lepton expression it should
 be rounding only.  The exact forces come from the physics layer through the
-reference engine's force function, evaluated on LAMMPS's own positions.
+reference engine's rate function, evaluated on LAMMPS's own positions.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..reference.forces import ForceFunction
+from ..reference.system import System
+from ..reference.terms import State
 
 
 def pair_force_error(lmp, scene, step: int) -> dict:
@@ -20,7 +21,8 @@ def pair_force_error(lmp, scene, step: int) -> dict:
     x = np.array(lmp.gather_atoms("x", 1, 3), dtype=float).reshape(n, 3)[:, :d]
     f_lmp = np.array(lmp.gather_atoms("f", 1, 3), dtype=float).reshape(n, 3)[:, :d]
     pe_lmp = float(lmp.extract_compute("twv_pe", 0, 0))
-    f_ex, pe_ex = ForceFunction(scene)(x)
+    r = System(scene).rates(State(x, np.zeros_like(x)))
+    f_ex, pe_ex = r.force, r.pe
     rms = float(np.sqrt(np.mean(np.sum(f_ex * f_ex, axis=1))))
     df = np.sqrt(np.sum((f_lmp - f_ex) ** 2, axis=1))
     return {

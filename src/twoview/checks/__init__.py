@@ -1,0 +1,1 @@
+"""Validation as data: comparison kinds and verdicts, the case schema, registered measurements, evaluation."""

@@ -1,0 +1,260 @@
+"""Validation cases as data: the layout of ``validation/<scene>.toml``, checked on load.
+
+::
+
+    scene = "chain"                 # the builder this case validates
+    set = ["n=1024"]                # --set applied to every run (optional)
+    [quick]                         # optional: `--quick` adds these sets
+    set = ["n=1024", "dump_every=16"]
+
+    [runs.reference-rk4]            # one table per run (or sweep of runs), run in file order
+    engine = "reference"            # reference | lammps
+    integrator = "rk4"              # optional: the scene's otherwise
+    dt = [0.01, 0.02]               # a number, or a list: a sweep, runs named "reference-rk4, dt=0.01", ...
+    dt_factor = 0.5                 # alternatively: the scene's dt times this
+    time = 102.4                    # or steps = 50 (optional: the scene's otherwise)
+    dump_every = 1                  # thermo_every too (optional)
+    ranks = 2                       # MPI ranks (lammps; optional)
+    scene = "free-expansion"        # another scene (optional), with ...
+    inherit = ["n", "h"]            # ... only these keys of the case's and the user's --set
+    set = ["potential=exact"]       # --set of this run, applied last
+
+    [checks.rk4_slope]              # one table per check
+    measure = "slope"               # a registered measurement (twoview.checks.measures, or a scene's)
+    runs = ["reference-rk4"]        # runs or run groups it measures
+    args = { of = "final_rel_error" }
+    expected = 5.0                  # a number; [lo, hi] for compare = "range"; or instead:
+    theory = "NAME"                 # a named theory function (twoview.physics.theory)
+    compare = "absolute"            # absolute | relative | upper | lower | range
+    tolerance = 0.1
+    allowance = { steps = 1e-15 }   # optional: + factor * the item's context value, per key
+    label = "..."                   # optional: the item label of a one-item check
+    source = "where the expected value and the tolerance come from"
+
+Every key is checked: an unknown key, a wrong type, an unknown measurement,
+theory, run or comparison kind is refused with an :class:`InputError` that
+names it.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import InputError
+from ..physics.theory import THEORIES
+from ..scene.params import unknown_key
+from .kinds import KINDS
+from .measures import MEASUREMENTS
+
+ENGINE_NAMES = ("reference", "lammps")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    name: str  # the run's name (for a sweep: the group name plus ", dt=...")
+    group: str
+    engine: str
+    overrides: dict  # typed run settings: integrator, dt, time, steps, dump_every, thermo_every
+    sets: tuple = ()
+    dt_factor: float | None = None
+    scene: str | None = None
+    inherit: tuple | None = None
+    ranks: int = 1
+
+
+@dataclass(frozen=True)
+class CheckSpec:
+    name: str
+    measure: str
+    runs: tuple
+    source: str
+    compare: str = "absolute"
+    expected: float | list | None = None
+    theory: str | None = None
+    tolerance: float = 0.0
+    allowance: dict = field(default_factory=dict)
+    args: dict = field(default_factory=dict)
+    label: str | None = None
+
+
+@dataclass(frozen=True)
+class Case:
+    scene: str
+    path: Path
+    sets: tuple
+    quick: tuple | None
+    runs: dict  # name -> RunSpec, in order
+    groups: dict  # group -> [run names]
+    checks: tuple
+
+
+def _where(path: Path, table: str = "") -> str:
+    return f"{path.name}" + (f" [{table}]" if table else "")
+
+
+def _take(table: dict, key: str, kind, where: str, default=...):
+    if key not in table:
+        if default is ...:
+            raise InputError(f"{where} must set {key}")
+        return default
+    v = table[key]
+    ok = {float: lambda x: isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x),
+          int: lambda x: isinstance(x, int) and not isinstance(x, bool),
+          str: lambda x: isinstance(x, str), bool: lambda x: isinstance(x, bool),
+          list: lambda x: isinstance(x, list), dict: lambda x: isinstance(x, dict)}[kind](v)
+    if not ok:
+        words = {float: "a number", int: "an integer", str: "a string", bool: "true or false", list: "a list",
+                 dict: "a table"}[kind]
+        raise InputError(f"{where}: {key} must be {words}, got {v!r}")
+    return float(v) if kind is float else v
+
+
+def _strings(table: dict, key: str, where: str) -> tuple:
+    v = _take(table, key, list, where, [])
+    if not all(isinstance(s, str) for s in v):
+        raise InputError(f"{where}: {key} must be a list of strings, got {v!r}")
+    return tuple(v)
+
+
+def _known(table: dict, accepted, where: str) -> None:
+    for key in table:
+        if key not in accepted:
+            raise unknown_key(key, list(accepted), where)
+
+
+RUN_KEYS = ("engine", "integrator", "dt", "dt_factor", "time", "steps", "dump_every", "thermo_every", "ranks", "scene",
+            "inherit", "set")
+CHECK_KEYS = ("measure", "runs", "args", "expected", "theory", "compare", "tolerance", "allowance", "label", "source")
+
+
+def _runs(data: dict, path: Path) -> tuple[dict, dict]:
+    runs, groups = {}, {}
+    for group, t in data.items():
+        where = _where(path, f"runs.{group}")
+        if not isinstance(t, dict):
+            raise InputError(f"{where} must be a table")
+        _known(t, RUN_KEYS, where)
+        engine = _take(t, "engine", str, where)
+        if engine not in ENGINE_NAMES:
+            raise InputError(f"{where}: engine must be one of {', '.join(ENGINE_NAMES)}, got {engine!r}")
+        over = {}
+        for key, kind in (("integrator", str), ("time", float), ("steps", int), ("dump_every", int),
+                          ("thermo_every", int)):
+            if key in t:
+                over[key] = _take(t, key, kind, where)
+        if "time" in over and "steps" in over:
+            raise InputError(f"{where} sets both time and steps; keep one")
+        dts = t.get("dt")
+        if isinstance(dts, list):
+            if not dts or not all(isinstance(d, (int, float)) and not isinstance(d, bool) and d > 0 for d in dts):
+                raise InputError(f"{where}: dt must be a positive number or a list of them, got {dts!r}")
+            dts = [float(d) for d in dts]
+        elif dts is not None:
+            dts = [_take(t, "dt", float, where)]
+        if dts is not None and "dt_factor" in t:
+            raise InputError(f"{where} sets both dt and dt_factor; keep one")
+        factor = _take(t, "dt_factor", float, where, None)
+        inherit = _strings(t, "inherit", where) if "inherit" in t else None
+        common = dict(group=group, engine=engine, sets=_strings(t, "set", where), dt_factor=factor,
+                      scene=_take(t, "scene", str, where, None), inherit=inherit,
+                      ranks=_take(t, "ranks", int, where, 1))
+        if isinstance(t.get("dt"), list):
+            names = []
+            for dt in dts:
+                name = f"{group}, dt={dt:g}"
+                runs[name] = RunSpec(name=name, overrides={**over, "dt": dt}, **common)
+                names.append(name)
+            groups[group] = names
+        else:
+            if dts:
+                over["dt"] = dts[0]
+            runs[group] = RunSpec(name=group, overrides=over, **common)
+    return runs, groups
+
+
+def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
+    out = []
+    for name, t in data.items():
+        where = _where(path, f"checks.{name}")
+        if not isinstance(t, dict):
+            raise InputError(f"{where} must be a table")
+        _known(t, CHECK_KEYS, where)
+        measure = _take(t, "measure", str, where)
+        if measure not in MEASUREMENTS:
+            raise unknown_key(measure, list(MEASUREMENTS), f"measure in {where}")
+        m = MEASUREMENTS[measure]
+        args = _take(t, "args", dict, where, {})
+        _known(args, m.args, f"{where} args of {measure}")
+        for key, (kind, default) in m.args.items():
+            if key in args:
+                args[key] = _take(args, key, kind, f"{where} args")
+            elif default is ...:
+                raise InputError(f"{where}: measurement {measure} needs args.{key}")
+        run_names = _strings(t, "runs", where)
+        if not run_names:
+            raise InputError(f"{where} must name the runs it measures: runs = [...]")
+        for r in run_names:
+            if r not in runs and r not in groups:
+                raise unknown_key(r, [*groups, *runs], f"runs of {where}")
+        if m.runs == "two" and (len(run_names) != 2 or any(r in groups for r in run_names)):
+            raise InputError(f"{where}: measurement {measure} compares exactly two runs (not groups)")
+        compare = _take(t, "compare", str, where, "absolute")
+        if compare not in KINDS:
+            raise InputError(f"{where}: compare must be one of {', '.join(KINDS)}, got {compare!r}")
+        has_expected, theory = "expected" in t, _take(t, "theory", str, where, None)
+        if has_expected == (theory is not None):
+            raise InputError(f"{where} must set exactly one of expected and theory")
+        if theory is not None and theory not in THEORIES:
+            raise unknown_key(theory, list(THEORIES), f"theory in {where}")
+        expected = None
+        if has_expected:
+            if compare == "range":
+                expected = _take(t, "expected", list, where)
+                if len(expected) != 2 or not all(isinstance(e, (int, float)) for e in expected) or \
+                        not expected[0] <= expected[1]:
+                    raise InputError(f"{where}: a range needs expected = [lo, hi] with lo <= hi, got {expected!r}")
+                expected = [float(e) for e in expected]
+            else:
+                expected = _take(t, "expected", float, where)
+        elif compare == "range":
+            raise InputError(f"{where}: a range needs expected = [lo, hi], not a theory")
+        tolerance = _take(t, "tolerance", float, where, 0.0)
+        if tolerance < 0 or (compare == "range" and tolerance):
+            raise InputError(f"{where}: tolerance must be >= 0 (and absent for a range), got {tolerance!r}")
+        if compare in ("absolute", "relative") and tolerance == 0 and not t.get("allowance") and theory is None:
+            raise InputError(f"{where}: an {compare} comparison needs a tolerance or an allowance")
+        allowance = _take(t, "allowance", dict, where, {})
+        for key, factor in allowance.items():
+            _take(allowance, key, float, f"{where} allowance")
+        out.append(CheckSpec(name=name, measure=measure, runs=run_names, source=_take(t, "source", str, where),
+                             compare=compare, expected=expected, theory=theory, tolerance=tolerance,
+                             allowance={k: float(v) for k, v in allowance.items()}, args=args,
+                             label=_take(t, "label", str, where, None)))
+    return tuple(out)
+
+
+def load_case(path: Path) -> Case:
+    """Read and check a validation case file."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise InputError(f"validation case {str(path)!r} cannot be read: {err}") from None
+    _known(data, ("scene", "set", "quick", "runs", "checks"), _where(path))
+    scene = _take(data, "scene", str, _where(path))
+    quick = None
+    if "quick" in data:
+        q = _take(data, "quick", dict, _where(path))
+        _known(q, ("set",), _where(path, "quick"))
+        quick = _strings(q, "set", _where(path, "quick"))
+    runs, groups = _runs(_take(data, "runs", dict, _where(path)), path)
+    if not runs:
+        raise InputError(f"{_where(path)} defines no runs")
+    checks = _checks(_take(data, "checks", dict, _where(path)), path, runs, groups)
+    if not checks:
+        raise InputError(f"{_where(path)} defines no checks")
+    return Case(scene=scene, path=path, sets=_strings(data, "set", _where(path)), quick=quick, runs=runs,
+                groups=groups, checks=checks)

@@ -1,0 +1,70 @@
+"""The engine protocol: one interface that both engines implement.
+
+An engine turns a scene into the files of a run directory (``thermo.csv``,
+``traj.dump`` and whatever it keeps of its own, e.g. LAMMPS's deck and log)
+and reports how the run went.  Workflows use it in three steps:
+
+1. :meth:`Engine.unsupported` lists every reason the engine cannot run a
+   scene (dimension, interactions, walls, equation of state, integrator, ...);
+   it is the only place an engine's capabilities are checked.
+2. :meth:`Engine.prepare` applies the engine's policy to the run settings the
+   user left open (LAMMPS integrates with velocity Verlet: a scene whose
+   integrator is rk4 runs with verlet there, unless the user asked for rk4),
+   and returns the scene to run with notes saying what it changed.
+3. :meth:`Engine.run` runs a prepared scene in a folder and returns a
+   :class:`RunResult`; summary.json is written by the workflow.
+
+An engine never imports scenes, analysis or workflows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import EngineUnavailable
+from ..scene.model import Scene
+
+
+@dataclass
+class RunResult:
+    """How a run went: ``status`` ok | unstable, the message for an unstable run, the wall time (seconds, None if
+    unknown), the force evaluations, the LAMMPS version string if LAMMPS ran, and ``extra`` keys for summary.json."""
+
+    status: str
+    message: str
+    wall_seconds: float | None
+    force_evaluations: int
+    lammps_version: str | None = None
+    extra: dict = field(default_factory=dict)
+
+
+class Engine:
+    """Base class of the engines.  Subclasses set ``name`` and ``max_ranks`` and implement the three methods."""
+
+    name: str = ""
+    max_ranks: int = 1
+    integrators: tuple[str, ...] = ("rk4", "verlet")
+
+    def unsupported(self, scene: Scene) -> list[str]:
+        """Every reason this engine cannot run ``scene`` as it stands (empty: it can)."""
+        raise NotImplementedError
+
+    def prepare(self, scene: Scene, fixed: frozenset = frozenset()) -> tuple[Scene, list[str]]:
+        """(the scene this engine runs, notes on what it changed); ``fixed`` names the run settings the user set
+        explicitly (e.g. "integrator"), which the policy must not change.  Default: the scene as it is."""
+        return scene, []
+
+    def check(self, scene: Scene) -> None:
+        """Raise EngineUnavailable with every reason, if there are any."""
+        reasons = self.unsupported(scene)
+        if reasons:
+            raise EngineUnavailable(f"the {self.name} engine cannot run scene {scene.name}: " + "; ".join(reasons))
+
+    def run(self, scene: Scene, folder: Path, ranks: int = 1, progress: bool = True) -> RunResult:
+        """Run ``scene`` in the existing, empty ``folder``.  Raises EngineError if the engine itself failed."""
+        raise NotImplementedError
+
+    def seconds_per_step(self, scene: Scene, folder: Path, steps: int, ranks: int = 1) -> float:
+        """Cost of one step without output, for the scaling study."""
+        raise NotImplementedError

@@ -1,0 +1,98 @@
+"""What the LAMMPS engine can express: the one place its capabilities are checked.
+
+Molecular dynamics: harmonic bonds (bond_style harmonic or table), one pair
+potential between all types (pair_style lepton or table), the embedded-atom
+form of SPAM with P = rho^3 - rho^2 (eam/alloy), gravity (fix gravity), the
+mirror wall (fix wall/lepton), kinetic-energy control (fix temp/rescale or
+temp/berendsen) and the lateral release (change_box), integrated by fix nve;
+masses per type.
+
+Smooth particles: exactly when the scene is LAMMPS's own SPH model (Lucy's
+kernel with h the pair cutoff, the continuity equation, sph/idealgas with
+gamma = 1.4 or sph/taitwater, Monaghan's linear viscosity, optional
+sph/heatconduction, fix sph, equal masses, 2D or 3D), or when it is exactly
+molecular dynamics (:func:`md_equivalent`: inviscid, non-conducting, no
+Monaghan's trick; P = rho^2/2 is Lucy-potential MD, P = rho^3 - rho^2 with Lucy
+summation density is eam/alloy).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ...physics.kernels import kernel_self
+from ...scene.model import EmbeddedAtom, PairPotential
+
+MD_KINDS = {"harmonic_bonds", "pair", "eam", "gravity", "mirror_wall", "kinetic_control", "lateral_release"}
+
+
+def md_equivalent(scene, sph):
+    """(the exact molecular-dynamics form of a SPAM scene, pe offset) or None when it has none.
+
+    P = rho^2/2: P/rho^2 = 1/2 makes it Lucy-potential MD (phi = m^2 w); LAMMPS's pe is then the pair
+    energy, which differs from sum m e = sum m rho/2 by the self terms N m^2 w(0)/2, added back in thermo.csv.
+    P = rho^3 - rho^2 with Lucy summation density: eam/alloy (physics.spam_eam).  Both integrate with fix nve,
+    which is the reference's fix-sph scheme when forces depend on x only.
+    """
+    if sph.xsph or sph.viscosity or sph.conductivity or sph.kernel != "lucy" or scene.run.integrator != "verlet":
+        return None
+    masses = {float(m) for m in scene.particles.masses}
+    if len(masses) != 1 or scene.dimension != 2:
+        return None
+    m = masses.pop()
+    if sph.eos == "hoover-ideal" and m == 1.0:
+        pair = PairPotential(name="lucy", params=(("h", sph.h), ("dim", 2)), cutoff=sph.h)
+        md = dataclasses.replace(scene, interactions=(pair,), lammps=dataclasses.replace(scene.lammps,
+                                                                                          potential="exact"))
+        return md, 0.5 * scene.particles.n * m * m * kernel_self("lucy", sph.h, 2)
+    if sph.eos == "cubic" and sph.density == "summation" and sph.density_kernel == "lucy":
+        rho = scene.particles.density
+        eam = EmbeddedAtom(name="spam-cubic", h=sph.h, mass=m, rho_max=float(4.0 * np.max(rho)))
+        return dataclasses.replace(scene, interactions=(eam,)), 0.0
+    return None
+
+
+def _sph_reasons(scene, sph) -> list[str]:
+    missing = []
+    if sph.xsph:
+        missing.append("Monaghan's trick (XSPH): LAMMPS's SPH package has no XSPH")
+    if sph.kernel != "lucy":
+        missing.append(f"the {sph.kernel} kernel in the force: the SPH pair styles use Lucy's")
+    if sph.density != "continuity":
+        missing.append("summation density with Lucy's kernel: sph/rhosum sums with the quartic kernel")
+    if sph.eos not in ("ideal-gas", "tait"):
+        hint = " (P = rho^2/2 is Lucy-potential MD: run the free-expansion scene on LAMMPS)" \
+            if sph.eos == "hoover-ideal" else ""
+        missing.append(f"the {sph.eos} equation of state{hint}")
+    if scene.run.integrator != "verlet":
+        missing.append(f"integrator {scene.run.integrator}: LAMMPS integrates SPH with fix sph (use verlet)")
+    if len({float(m) for m in scene.particles.masses}) > 1:
+        missing.append("unequal masses: the SPH pair styles use per-type masses")
+    if scene.dimension not in (2, 3):
+        missing.append(f"a {scene.dimension}D scene: LAMMPS's SPH kernels are written for 2D and 3D")
+    others = [k for k in scene.kinds() if k != "spam"]
+    if others:
+        missing.append("other interactions beside the smooth particles: " + ", ".join(others))
+    return missing
+
+
+def unsupported(scene) -> list[str]:
+    """Every reason LAMMPS cannot run ``scene`` as it stands."""
+    sph = next((o for o in scene.interactions if o.kind == "spam"), None)
+    if sph is not None:
+        return [] if md_equivalent(scene, sph) is not None else _sph_reasons(scene, sph)
+    reasons = []
+    missing = sorted({k for k in scene.kinds() if k not in MD_KINDS})
+    if missing:
+        reasons.append("it cannot express: " + ", ".join(missing))
+    if scene.run.integrator != "verlet":
+        reasons.append(f"the LAMMPS engine integrates with velocity Verlet (fix nve) only, not {scene.run.integrator}; "
+                       "use --integrator verlet, or --engine reference for rk4")
+    for t in np.unique(scene.particles.types):
+        if np.ptp(scene.particles.masses[scene.particles.types == t]) != 0:
+            reasons.append(f"particles of type {t} have different masses; LAMMPS masses are per type")
+    if sum(o.kind == "pair" for o in scene.interactions) > 1:
+        reasons.append("it writes one pair potential, acting between all particle types")
+    return reasons

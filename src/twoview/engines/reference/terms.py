@@ -1,0 +1,221 @@
+"""The terms of the reference engine's rate function, one per interaction kind of a scene.
+
+Each term adds its contribution for a state (:class:`State`: positions x,
+velocities v and, for smooth particles, density rho and internal energy per
+unit mass e) into a :class:`Rates` accumulator: forces (N, d), potential
+energy, and for smooth particles the density and energy rates, the summation
+density and Monaghan's smoothed velocity.  A scene's system sums the terms it
+holds and nothing else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...errors import InputError
+from ...neighbors import VerletList
+from ...physics.bonds import harmonic_bond_energy, harmonic_bond_fscalar
+from ...physics.kernels import kernel_self, kernel_w, kernel_wfd
+from ...physics.potentials import make_potential
+from ...physics.spam import density_sum, pressure, sound_speed
+from ...space import minimum_image
+
+
+class SpamStateError(Exception):
+    """A state the continuum equations cannot continue from (the message says which particle and why)."""
+
+
+@dataclass
+class State:
+    """x, v (N, d); rho, e (N,) for smooth particles (None otherwise)."""
+
+    x: np.ndarray
+    v: np.ndarray
+    rho: np.ndarray | None = None
+    e: np.ndarray | None = None
+
+
+@dataclass
+class Rates:
+    """What the terms add up: ``force`` (N, d) and ``pe``; ``xdot`` (None: x' = v), ``rhodot`` (continuity),
+    ``rho`` (summation density), ``edot`` for smooth particles."""
+
+    force: np.ndarray
+    pe: float = 0.0
+    xdot: np.ndarray | None = None
+    rhodot: np.ndarray | None = None
+    rho: np.ndarray | None = None
+    edot: np.ndarray | None = None
+
+
+class HarmonicBondTerm:
+    """Springs (k/2)(r - r0)^2 over fixed pairs, minimum image on periodic axes."""
+
+    velocity_dependent = False
+
+    def __init__(self, bonds, box, masses):
+        self.i = np.ascontiguousarray(bonds.pairs[:, 0])
+        self.j = np.ascontiguousarray(bonds.pairs[:, 1])
+        self.k, self.r0 = bonds.k, bonds.r0
+        self.lengths, self.periodic = box.lengths, box.periodic
+
+    def add(self, s: State, acc: Rates) -> None:
+        x, f = s.x, acc.force
+        d = minimum_image(x[self.i] - x[self.j], self.lengths, self.periodic)
+        r = np.sqrt(np.sum(d * d, axis=1))
+        fvec = harmonic_bond_fscalar(r, self.k, self.r0)[:, None] * d
+        n = x.shape[0]
+        for a in range(x.shape[1]):
+            f[:, a] += np.bincount(self.i, fvec[:, a], n) - np.bincount(self.j, fvec[:, a], n)
+        acc.pe += float(np.sum(harmonic_bond_energy(r, self.k, self.r0)))
+
+
+class PairTerm:
+    """A short-ranged pair potential over a Verlet list, pairs processed in cache-sized blocks."""
+
+    velocity_dependent = False
+    BLOCK = 16384
+
+    def __init__(self, pair, box, masses):
+        self.pot = make_potential(pair)
+        self.list = VerletList(box.lo, box.hi, box.periodic, pair.cutoff)
+
+    def add(self, s: State, acc: Rates) -> None:
+        x, f, nl = s.x, acc.force, self.list
+        nl.update(x)
+        n, dim, m = x.shape[0], x.shape[1], len(nl.i)
+        cols = [np.ascontiguousarray(x[:, a]) for a in range(dim)]
+        fcomp = [np.empty(m) for _ in range(dim)]
+        pe = 0.0
+        for b in range(0, m, self.BLOCK):
+            ib, jb = nl.i[b:b + self.BLOCK], nl.j[b:b + self.BLOCK]
+            ds = []
+            for a in range(dim):
+                da = cols[a][ib]
+                da -= cols[a][jb]
+                if nl.shift_columns[a] is not None:
+                    da -= nl.shift_columns[a][b:b + self.BLOCK]
+                ds.append(da)
+            r2 = ds[0] * ds[0]
+            for da in ds[1:]:
+                r2 += da * da
+            fs, e = self.pot.evaluate_rsq(r2)
+            pe += e
+            for a in range(dim):
+                np.multiply(fs, ds[a], out=fcomp[a][b:b + self.BLOCK])
+        for a in range(dim):
+            f[:, a] += np.bincount(nl.i, fcomp[a], n) - np.bincount(nl.j, fcomp[a], n)
+        acc.pe += pe
+
+
+class GravityTerm:
+    """Uniform gravity along -y: F_y = -m g, potential energy sum m g y."""
+
+    velocity_dependent = False
+
+    def __init__(self, field, box, masses):
+        self.g, self.m = field.g, masses
+
+    def add(self, s: State, acc: Rates) -> None:
+        acc.force[:, 1] -= self.m * self.g
+        acc.pe += float(np.sum(self.m * self.g * s.x[:, 1]))
+
+
+class MirrorWallTerm:
+    """Phi = c (y - y0)^p below y0; F_y = -p c (y - y0)^(p - 1) there."""
+
+    velocity_dependent = False
+
+    def __init__(self, wall, box, masses):
+        self.c, self.p, self.y0 = wall.coefficient, wall.exponent, wall.position
+
+    def add(self, s: State, acc: Rates) -> None:
+        dy = np.minimum(s.x[:, 1] - self.y0, 0.0)
+        acc.force[:, 1] -= self.p * self.c * dy ** (self.p - 1)
+        acc.pe += float(np.sum(self.c * dy**self.p))
+
+
+class SpamTerm:
+    """The smooth-particle equations of twoview.physics.spam over a Verlet list of range h.
+
+    Forces are in LAMMPS's sign and order (force on i from the pair is
+    ``fpair * (x_i - x_j)``), so that with LAMMPS's equations the two engines
+    round alike.  ``isolated_max`` is the largest number of particles found
+    without a neighbour within h at one evaluation.
+    """
+
+    velocity_dependent = True
+
+    def __init__(self, sph, box, masses):
+        self.sph, self.h = sph, float(sph.h)
+        self.m = np.asarray(masses, float)
+        self.dim = box.dimension
+        self.list = VerletList(box.lo, box.hi, box.periodic, self.h)
+        self.w0 = kernel_self(sph.density_kernel, self.h, self.dim)
+        self.calls = 0
+        self.isolated_max = 0
+
+    def summation_density(self, x: np.ndarray) -> np.ndarray:
+        i, j, _, r2 = self.list.within_cutoff(x)
+        return density_sum(i, j, kernel_w(self.sph.density_kernel, r2, self.h, self.dim), self.m, self.w0)
+
+    def add(self, s: State, acc: Rates) -> None:
+        sph, h, m = self.sph, self.h, self.m
+        x, v, e = s.x, s.v, s.e
+        n = len(x)
+        self.calls += 1
+        i, j, d, r2 = self.list.within_cutoff(x)
+        lonely = np.setdiff1d(np.arange(n), np.union1d(i, j))
+        if lonely.size and self.calls == 1:
+            raise InputError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {h:g} in the initial "
+                             "state: a smooth particle must overlap others (move it, or raise h)")
+        self.isolated_max = max(self.isolated_max, int(lonely.size))
+        if sph.density == "summation":
+            rho = density_sum(i, j, kernel_w(sph.density_kernel, r2, h, self.dim), m, self.w0)
+            acc.rho = rho
+        else:
+            rho = s.rho
+        if np.any(~(rho > 0)):
+            k = int(np.argmin(np.where(np.isfinite(rho), rho, -np.inf)))
+            raise SpamStateError(f"particle {k + 1} has density {float(rho[k]):.3g}: densities must be positive")
+        try:
+            pr2 = pressure(sph.eos, rho, e, sph.eos_dict) / (rho * rho)
+        except InputError as err:
+            raise SpamStateError(str(err)) from None
+        wfd = kernel_wfd(sph.kernel, r2, h, self.dim)
+        dv = v[i] - v[j]
+        dvdr = np.sum(d * dv, axis=1)
+        coef = pr2[i] + pr2[j]
+        if sph.viscosity:
+            c = sound_speed(sph.eos, rho, e, sph.eos_dict)
+            mu = h * dvdr / (r2 + 0.01 * h * h)
+            coef = coef + np.where(dvdr < 0.0, -sph.viscosity * (c[i] + c[j]) * mu / (rho[i] + rho[j]), 0.0)
+        fpair = -m[i] * m[j] * coef * wfd
+        f = acc.force
+        for a in range(self.dim):
+            fa = fpair * d[:, a]
+            f[:, a] += np.bincount(i, fa, n) - np.bincount(j, fa, n)
+        de_pair = -0.5 * fpair * dvdr  # per particle, to both i and j
+        edot = (np.bincount(i, de_pair, n) + np.bincount(j, de_pair, n)) / m
+        if sph.conductivity:
+            esph = m * e
+            q = 2.0 * m[i] * m[j] / (m[i] + m[j]) * ((rho[i] + rho[j]) / (rho[i] * rho[j])) \
+                * (sph.conductivity * (esph[i] - esph[j]) * wfd)
+            edot = edot + (np.bincount(i, q, n) - np.bincount(j, q, n)) / m
+        acc.edot = edot
+        if sph.density == "continuity":
+            acc.rhodot = np.bincount(i, m[j] * dvdr * wfd, n) + np.bincount(j, m[i] * dvdr * wfd, n)
+        if sph.xsph:
+            w = kernel_w(sph.kernel, r2, h, self.dim)
+            rij = 0.5 * (rho[i] + rho[j]) if sph.xsph_mean == "arithmetic" else np.sqrt(rho[i] * rho[j])
+            g = w / rij
+            corr = np.zeros_like(x)
+            for a in range(self.dim):
+                corr[:, a] = np.bincount(i, -m[j] * dv[:, a] * g, n) + np.bincount(j, m[i] * dv[:, a] * g, n)
+            acc.xdot = v + sph.xsph * corr
+
+
+TERMS = {"harmonic_bonds": HarmonicBondTerm, "pair": PairTerm, "gravity": GravityTerm,
+         "mirror_wall": MirrorWallTerm, "spam": SpamTerm}

@@ -11,7 +11,23 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .compare import compare_to_dir
+from .engines.lammps.deck import write_deck
 from .errors import InputError, TwoviewError
+from .rundir import check_output_dir, staged
+from .scene.loader import scene_to_toml
+from .scenes import builtin_scenes, load_scene
+from .workflows.analysis import entropy_workflow, fields_workflow, partition_workflow, run_h
+from .workflows.collect import collect
+from .workflows.column import column_workflow
+from .workflows.interpenetration import interpenetration_workflow
+from .workflows.run import prepare, run_scene
+from .workflows.scaling_study import run_scaling_study
+from .workflows.size_study import DEFAULT_SIZES, run_size_study
+from .workflows.stability_study import run_stability_study
+from .workflows.table_study import run_table_study
+from .workflows.timestep_study import run_study
+from .workflows.validate import validate
 
 EPILOG_RUN = """examples:
   twoview run chain --engine reference -o out/chain-rk4
@@ -252,8 +268,6 @@ def _notes(notes) -> None:
 
 
 def cmd_scenes(args) -> int:
-    from .scenes import builtin_scenes, load_scene
-
     for name in builtin_scenes():
         s = load_scene(name)
         print(f"{name:20s} {s.particles.n:6d} particles, {s.dimension}D  {s.title}")
@@ -261,20 +275,11 @@ def cmd_scenes(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from .scene.loader import scene_to_toml
-    from .scenes import load_scene
-
     print(scene_to_toml(load_scene(args.scene, args.sets, _overrides(args))), end="")
     return 0
 
 
 def cmd_deck(args) -> int:
-    from .engines.lammps.deck import write_deck
-    from .rundir import staged
-    from .scene.loader import scene_to_toml
-    from .scenes import load_scene
-    from .workflows.run import prepare
-
     scene, notes = prepare(load_scene(args.scene, args.sets, _overrides(args)), "lammps", _fixed(args))
     _notes(notes)
     deck = write_deck(scene)
@@ -286,10 +291,6 @@ def cmd_deck(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .rundir import check_output_dir
-    from .scenes import load_scene
-    from .workflows.run import run_scene
-
     if args.np > 1 and args.engine != "lammps":
         raise InputError("--np applies to the lammps engine only; the reference engine runs on one core")
     check_output_dir(args.out)
@@ -309,8 +310,6 @@ def cmd_run(args) -> int:
 
 
 def cmd_collect(args) -> int:
-    from .workflows.collect import collect
-
     s = collect(args.run_dir)
     print(f"wrote {args.run_dir}/summary.json: status {s['status']}, energy error final "
           f"{s['energy']['final_rel_error']:.3e}")
@@ -318,8 +317,6 @@ def cmd_collect(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .compare import compare_to_dir
-
     out = args.out or f"comparison-{Path(args.dir_a).name}-vs-{Path(args.dir_b).name}"
     r = compare_to_dir(args.dir_a, args.dir_b, out)
     print(f"{r['n_frames_compared']} frames compared: max |dx| {r['max_position_difference']:.3e}, max |dv| "
@@ -330,7 +327,6 @@ def cmd_compare(args) -> int:
 def cmd_study(args) -> int:
     if args.study != "timestep":
         return {"sizes": cmd_sizes, "stability": cmd_stability, "scaling": cmd_scaling, "table": cmd_table}[args.study](args)
-    from .workflows.timestep_study import run_study
 
     s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet)
     for r in s["rows"]:
@@ -348,8 +344,6 @@ def cmd_study(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .workflows.validate import validate
-
     r = validate(args.scene, args.out, args.sets, progress=not args.quiet, quick=args.quick)
     if args.quick and not r["quick"]:
         print(f"twoview: note: {r['scene']} has no --quick variant; the full validation ran", file=sys.stderr)
@@ -362,8 +356,6 @@ def cmd_validate(args) -> int:
 
 
 def cmd_stability(args) -> int:
-    from .workflows.stability_study import run_stability_study
-
     s = run_stability_study(args.scene, args.sets, args.out, steps=args.steps, max_runs=args.runs,
                             progress=not args.quiet)
     for r in s["rows"]:
@@ -375,8 +367,6 @@ def cmd_stability(args) -> int:
 
 
 def cmd_scaling(args) -> int:
-    from .workflows.scaling_study import run_scaling_study
-
     s = run_scaling_study(args.scene, args.sets, args.n, args.out, steps=args.steps, ranks=tuple(args.ranks),
                           progress=not args.quiet)
     print("fitted exponents of cost ~ N^p: " + ", ".join(f"{k} {v:.3f}" for k, v in s["exponents"].items() if v))
@@ -385,8 +375,6 @@ def cmd_scaling(args) -> int:
 
 
 def cmd_table(args) -> int:
-    from .workflows.table_study import run_table_study
-
     s = run_table_study(args.scene, args.sets, args.out, points=tuple(args.points), tolerance=args.tolerance,
                         progress=not args.quiet)
     print(s["advice"])
@@ -395,8 +383,6 @@ def cmd_table(args) -> int:
 
 
 def cmd_sizes(args) -> int:
-    from .workflows.size_study import DEFAULT_SIZES, run_size_study
-
     s = run_size_study(args.scene, args.sets, args.n or DEFAULT_SIZES, args.out, engine=args.engine,
                        integrator=args.integrator, progress=not args.quiet)
     for r in s["rows"]:
@@ -408,8 +394,6 @@ def cmd_sizes(args) -> int:
 
 
 def cmd_fields(args) -> int:
-    from .workflows.analysis import fields_workflow, run_h
-
     r = fields_workflow(args.run_dir, args.out, grid=args.grid, times=args.times, h=run_h(args.run_dir, args.h))
     print(f"fields on a {args.grid} x {args.grid} grid at t = "
           f"{', '.join(f'{t:g}' for t in r.get('times_used', []))} -> {args.out}/fields.npz, {args.out}/fig6.png")
@@ -417,8 +401,6 @@ def cmd_fields(args) -> int:
 
 
 def cmd_entropy(args) -> int:
-    from .workflows.analysis import entropy_workflow, run_h
-
     r = entropy_workflow(args.run_dir, args.out, h=run_h(args.run_dir, args.h), every=args.every)
     print("entropy increase S(t_end)/Nk - S(0)/Nk: " + ", ".join(
         f"{k} {v:.4f}" for k, v in r["final_delta"].items()) + f" -> {args.out}/entropy.png")
@@ -426,8 +408,6 @@ def cmd_entropy(args) -> int:
 
 
 def cmd_partition(args) -> int:
-    from .workflows.analysis import partition_workflow
-
     r = partition_workflow(args.run_dir, args.out)
     pl = r["plateau"]
     print(f"plateau over t = {pl['window'][0]:g}..{pl['window'][1]:g}: K/N {pl['ke_per_particle']['mean']:.5f} "
@@ -437,8 +417,6 @@ def cmd_partition(args) -> int:
 
 
 def cmd_interpenetration(args) -> int:
-    from .workflows.interpenetration import interpenetration_workflow
-
     r = interpenetration_workflow(args.run_dirs, args.out)
     for label, v in r["runs"].items():
         print(f"{label}: interpenetration {v['interpenetration'][0]:.3f} -> {v['final']:.3f}")
@@ -447,8 +425,6 @@ def cmd_interpenetration(args) -> int:
 
 
 def cmd_column(args) -> int:
-    from .workflows.column import column_workflow
-
     r = column_workflow(args.run_dir, args.out, times=args.times)
     hyd = r["hydrostatic_estimate"]
     print(f"equilibrated height {r['equilibrated_height']:g} (cold-lattice hydrostatics "

@@ -14,6 +14,7 @@ import json
 import os
 import platform
 import shutil
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -151,8 +152,6 @@ def energy_record(thermo: dict) -> dict:
 
 
 def versions(lammps_version: str | None = None) -> dict:
-    from importlib import metadata
-
     out = {"twoview": __version__, "numpy": np.__version__, "python": platform.python_version()}
     if lammps_version is None:
         try:

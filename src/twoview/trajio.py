@@ -13,6 +13,7 @@ by id.  Two readers:
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Iterator
@@ -145,8 +146,6 @@ def last_frame(path: str | Path) -> Frame:
 
 def open_universe(path: str | Path, dt: float, additional_columns=None):
     """An MDAnalysis Universe over the dump (positions float32, shifted to a box starting at 0)."""
-    import warnings
-
     import MDAnalysis as mda
 
     with warnings.catch_warnings():

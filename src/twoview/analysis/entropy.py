@@ -31,7 +31,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
 from .fields import cell_fields, particle_fields
 from .frames import dump_geometry, run_masses, stream_frames
 

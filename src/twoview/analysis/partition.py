@@ -12,8 +12,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import ReadError
 from ..rundir import read_summary, read_thermo
 from .series import PLATEAU_TAIL, plateau, plateau_window

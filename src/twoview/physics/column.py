@@ -12,9 +12,6 @@ from __future__ import annotations
 
 import math
 
-from scipy.integrate import quad
-from scipy.optimize import brentq
-
 from .potentials import Poly8
 
 RHO_STRESS_FREE = 2.0 / math.sqrt(3.0)  # sqrt(4/3)
@@ -38,6 +35,9 @@ def lattice_sound_speed(rho: float = RHO_STRESS_FREE, drho: float = 1e-5) -> flo
 
 def hydrostatic_height(mass_per_width: float, g: float) -> dict:
     """Height and bottom density of a cold lattice column carrying its own weight (top at rho_s, P = 0)."""
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+
     p_bottom = mass_per_width * g
     rho_b = brentq(lambda r: lattice_pressure(r) - p_bottom, RHO_STRESS_FREE, 2.5)
     dp = lambda r: (lattice_pressure(r + 1e-6) - lattice_pressure(r - 1e-6)) / 2e-6  # noqa: E731

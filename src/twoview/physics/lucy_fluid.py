@@ -17,8 +17,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
-from scipy.special import j0
 
 from .kernels import lucy_weight
 
@@ -28,6 +26,8 @@ def lucy_fourier(k, h: float, nodes: int = 400) -> np.ndarray:
 
     Gauss-Legendre quadrature on [0, h], vectorised over k.
     """
+    from scipy.special import j0
+
     z, wq = np.polynomial.legendre.leggauss(nodes)
     r = 0.5 * h * (z + 1.0)
     wr = 0.5 * h * wq * lucy_weight(r, h) * r
@@ -52,6 +52,8 @@ def rpa_potential_energy(rho: float, temperature: float, h: float) -> float:
 
 def rpa_partition(rho: float, energy_per_particle: float, h: float) -> dict:
     """{ke_per_particle, pe_per_particle} at equilibrium for density rho and E/N, in the RPA."""
+    from scipy.optimize import brentq
+
     pe = _pe_function(rho, h)
     t = brentq(lambda t: t + pe(t) - energy_per_particle, 1e-3 * energy_per_particle, 2.0 * energy_per_particle)
     return {"ke_per_particle": float(t), "pe_per_particle": float(pe(t))}

@@ -23,8 +23,6 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import numpy as np
-
 from ..analysis.tradeoff import ROUNDOFF_FLOOR, advice, crossover, fit_slope, pareto_front
 from ..compare import compare_runs
 from ..errors import InputError

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import re
 import subprocess
 import time
 from dataclasses import dataclass
@@ -144,8 +145,6 @@ def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
     One rank: in-process, timing ``run steps pre no post no``.  Several ranks:
     ``mpiexec -np ranks lmp`` on a bare deck, the loop time read from LAMMPS's log.
     """
-    import re
-
     deck.write(folder)
     if ranks == 1:
         with lammps_session(folder) as lmp:

@@ -7,6 +7,8 @@ reference engine's rate function, evaluated on LAMMPS's own positions.
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 
 from ..reference.system import System
@@ -37,7 +39,5 @@ def pair_force_error(lmp, scene, step: int) -> dict:
 
 def set_positions(lmp, x3: np.ndarray) -> None:
     """Scatter positions (N, 3) in id order into LAMMPS (needs atom_modify map array)."""
-    import ctypes
-
     flat = np.ascontiguousarray(x3, dtype=float).ravel()
     lmp.scatter_atoms("x", 1, 3, (ctypes.c_double * flat.size)(*flat))

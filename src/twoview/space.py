@@ -24,8 +24,7 @@ def image_shift(d: np.ndarray, lengths, periodic) -> np.ndarray:
 
 def minimum_image(d: np.ndarray, lengths, periodic, out: np.ndarray | None = None) -> np.ndarray:
     """Separation vectors reduced to their nearest periodic image (a new array, or ``out`` in place)."""
-    d = np.asarray(d, float)
-    res = d.copy() if out is None else out
+    res = np.array(d, float) if out is None else out
     cols = res if res.ndim == 2 else res[:, None]
     for k, per in enumerate(periodic):
         if per:

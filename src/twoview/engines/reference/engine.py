@@ -128,9 +128,9 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
     box = scene.box
     m = p.masses
 
-    def energies(s, r) -> tuple[float, float]:
-        internal = float(np.sum(m * s.e)) if s.e is not None else 0.0
-        return kinetic_energy(s.v, m), r.pe + internal
+    def potential(s, r) -> float:
+        """thermo's pe: the potential energy plus, for smooth particles, the internal energy sum m e."""
+        return r.pe + float(np.sum(m * s.e)) if s.e is not None else r.pe
 
     t0 = time.perf_counter()
     status, message, step = "ok", "", 0
@@ -153,7 +153,7 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
             r = system.rates(s)
             if r.rho is not None:
                 s.rho = r.rho
-            ke, pe = energies(s, r)
+            ke, pe = kinetic_energy(s.v, m), potential(s, r)
             emit(0, s, ke, pe)
             e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)
             kin, release = scene.control("kinetic_control"), scene.control("lateral_release")
@@ -170,7 +170,7 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
                     system = System(scene, box)
                     r = system.rates(s)
                     system.evaluations = evaluations  # the same positions: not a new evaluation of the dynamics
-                ke, pe = energies(s, r)
+                pe = potential(s, r)
                 bad = None if (kin is not None and step <= kin.until_step) else check_energy(step, ke + pe, e0,
                                                                                              scale, dt)
                 if bad is None and not np.isfinite(ke + pe):
@@ -187,9 +187,7 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
                     bar.update(step)
         except SpamStateError as err:
             status, message = "unstable", f"at step {step}: {err}; try a smaller dt or more particles"
-            ke = kinetic_energy(s.v, m)
-            internal = float(np.sum(m * s.e)) if s.e is not None else 0.0
-            emit(step, s, ke, internal, force_out=True)
+            emit(step, s, kinetic_energy(s.v, m), float(np.sum(m * s.e)) if s.e is not None else 0.0, force_out=True)
         bar.update(steps if status == "ok" else step)
         bar.done()
     extra = {"energy_note": SMOOTH_NOTE, "isolated_particles_max": system.isolated_max} if system.smooth else {}

@@ -33,27 +33,21 @@ def rk4_step(s: State, k1: Rates, dt: float, system, inv_m: np.ndarray) -> tuple
     """One classic RK4 step from state ``s`` with rates ``k1`` there; ``inv_m`` (N, 1) inverse masses."""
     half = 0.5 * dt
     cont, has_e = _integrated(s, k1), s.e is not None
-
-    def stage(k: Rates, x1: np.ndarray, a: np.ndarray, h: float) -> State:
-        return State(s.x + h * x1, s.v + h * a, s.rho + h * k.rhodot if cont else s.rho,
-                     s.e + h * k.edot if has_e else None)
-
+    x, v, rho, e = s.x, s.v, s.rho, s.e
     x1, a1 = _xdot(k1, s), k1.force * inv_m
-    s2 = stage(k1, x1, a1, half)
+    s2 = State(x + half * x1, v + half * a1, rho + half * k1.rhodot if cont else rho, e + half * k1.edot if has_e else None)
     k2 = system.rates(s2)
     x2, a2 = _xdot(k2, s2), k2.force * inv_m
-    s3 = stage(k2, x2, a2, half)
+    s3 = State(x + half * x2, v + half * a2, rho + half * k2.rhodot if cont else rho, e + half * k2.edot if has_e else None)
     k3 = system.rates(s3)
     x3, a3 = _xdot(k3, s3), k3.force * inv_m
-    s4 = stage(k3, x3, a3, dt)
+    s4 = State(x + dt * x3, v + dt * a3, rho + dt * k3.rhodot if cont else rho, e + dt * k3.edot if has_e else None)
     k4 = system.rates(s4)
     x4, a4 = _xdot(k4, s4), k4.force * inv_m
     sixth = dt / 6.0
-    x = s.x + sixth * (x1 + 2.0 * (x2 + x3) + x4)
-    v = s.v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-    e = s.e + sixth * (k1.edot + 2.0 * (k2.edot + k3.edot) + k4.edot) if has_e else None
-    rho = s.rho + sixth * (k1.rhodot + 2.0 * (k2.rhodot + k3.rhodot) + k4.rhodot) if cont else s.rho
-    new = State(x, v, rho, e)
+    new = State(x + sixth * (x1 + 2.0 * (x2 + x3) + x4), v + sixth * (a1 + 2.0 * (a2 + a3) + a4),
+                rho + sixth * (k1.rhodot + 2.0 * (k2.rhodot + k3.rhodot) + k4.rhodot) if cont else rho,
+                e + sixth * (k1.edot + 2.0 * (k2.edot + k3.edot) + k4.edot) if has_e else None)
     r = system.rates(new)
     if r.rho is not None:  # summation density: a function of the new positions
         new.rho = r.rho

@@ -27,7 +27,7 @@ class SpamStateError(Exception):
     """A state the continuum equations cannot continue from (the message says which particle and why)."""
 
 
-@dataclass
+@dataclass(slots=True)
 class State:
     """x, v (N, d); rho, e (N,) for smooth particles (None otherwise)."""
 
@@ -37,7 +37,7 @@ class State:
     e: np.ndarray | None = None
 
 
-@dataclass
+@dataclass(slots=True)
 class Rates:
     """What the terms add up: ``force`` (N, d) and ``pe``; ``xdot`` (None: x' = v), ``rhodot`` (continuity),
     ``rho`` (summation density), ``edot`` for smooth particles."""
@@ -63,7 +63,8 @@ class HarmonicBondTerm:
 
     def add(self, s: State, acc: Rates) -> None:
         x, f = s.x, acc.force
-        d = minimum_image(x[self.i] - x[self.j], self.lengths, self.periodic)
+        d = x[self.i] - x[self.j]
+        minimum_image(d, self.lengths, self.periodic, out=d)
         r = np.sqrt(np.sum(d * d, axis=1))
         fvec = harmonic_bond_fscalar(r, self.k, self.r0)[:, None] * d
         n = x.shape[0]

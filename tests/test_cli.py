@@ -1,6 +1,7 @@
 """The command line as a user meets it: help, bad input (exit 2, one line, nothing written), exit codes."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -87,8 +88,21 @@ def test_analysis_commands_on_a_small_free_expansion(tmp_path):
     assert (tmp_path / "fields" / "fig6.png").is_file()
     r = twoview("entropy", "fe", "-o", "ent", cwd=tmp_path)
     assert r.returncode == 0 and "particle" in r.stdout
+    ent = json.loads((tmp_path / "ent" / "entropy.json").read_text())
+    # Fourfold volume at a temperature that rises (K/N grows from the lattice's ~0.5 towards the RPA 1.52 as
+    # Phi/N falls): S/Nk = ln(V T) grows by more than ln 4.
+    assert ent["final_delta"]["particle"] > math.log(4)
+    assert f"particle {ent['final_delta']['particle']:.4f}" in r.stdout
     r = twoview("partition", "fe", "-o", "part", cwd=tmp_path)
     assert r.returncode == 0 and "K/N" in r.stdout
+    part = json.loads((tmp_path / "part" / "partition.json").read_text())["plateau"]
+    summary = json.loads((tmp_path / "fe" / "summary.json").read_text())
+    # E/N = 2 at t = 0 (built exactly); every later row lies within the run's max energy error of it, so the
+    # plateau mean does too; K/N + Phi/N is E/N row by row.
+    assert abs(part["e_per_particle"]["mean"] - 2.0) <= summary["energy"]["max_abs_rel_error"] * 2.0
+    assert part["ke_per_particle"]["mean"] + part["pe_per_particle"]["mean"] == pytest.approx(
+        part["e_per_particle"]["mean"], rel=1e-12)
+    assert f"K/N {part['ke_per_particle']['mean']:.5f}" in r.stdout
     r = twoview("fields", "nothere", "-o", "x", cwd=tmp_path)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
 

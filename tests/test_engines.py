@@ -13,7 +13,6 @@ from twoview.rundir import output_steps as frame_steps
 from twoview.engines.lammps.loader import executable
 from twoview.rundir import RUN_FILES, read_summary, read_thermo
 from twoview.scenes import load_scene
-from twoview.scenes import chain
 from twoview.trajio import iter_frames
 
 SUMMARY_KEYS = {"scene", "engine", "integrator", "dt", "steps", "n_particles", "parameters", "energy",
@@ -37,10 +36,16 @@ def test_run_directory_format(verlet_pair):
         assert set(s["energy"]) >= {"initial", "final", "final_rel_error", "max_abs_rel_error"}
         th = read_thermo(d)
         assert list(th["step"]) == list(range(scene.run.steps + 1))  # every step by default
-        assert np.allclose(th["etotal"], th["ke"] + th["pe"], rtol=1e-15, atol=0)
-        # Totals, not per particle: E0 = sum (k/2)(u_{i+1}-u_i)^2 = 8 * (1/2) * (2A sin(pi/8))^2 ... /2 for the cosine.
-        u = chain.displacements(scene.parameters)
-        assert th["etotal"][0] == pytest.approx(0.5 * np.sum((np.roll(u, -1) - u) ** 2), rel=1e-14)
+        # Velocity Verlet solves the lowest mode exactly as u_i(n) = A cos(theta n) cos(2 pi i/8), with
+        # cos theta = 1 - (w dt)^2/2 and, by time reversibility, v_i(n) = -A cos(2 pi i/8) sin(theta n) sin(theta)/dt.
+        # With w^2 = 4 sin^2(pi/8) (unit springs and masses) and sum_i cos^2(2 pi i/8) = 4, as totals:
+        # Phi_n = 2 A^2 w^2 cos^2(theta n),  K_n = 2 A^2 sin^2(theta) sin^2(theta n) / dt^2.
+        a, dt, n = scene.parameters["amplitude"], scene.run.dt, th["step"]
+        w2 = 4.0 * np.sin(np.pi / 8) ** 2
+        theta = np.arccos(1.0 - w2 * dt * dt / 2.0)
+        assert np.allclose(th["pe"], 2 * a * a * w2 * np.cos(theta * n) ** 2, rtol=0, atol=1e-12)
+        assert np.allclose(th["ke"], 2 * a * a * np.sin(theta) ** 2 * np.sin(theta * n) ** 2 / dt**2, rtol=0, atol=1e-12)
+        assert th["etotal"][0] == pytest.approx(2 * a * a * w2, rel=1e-14)  # at rest: all potential
     assert ref["force_evaluations"] == scene.run.steps + 1
     assert lmp["versions"]["lammps"].startswith("2025")
 
@@ -61,12 +66,27 @@ def test_verlet_energy_matches_shadow_prediction(verlet_pair):
         assert abs(s["observables"]["final_rel_error_minus_predicted"]) < 1e-12
 
 
+def exact_rk4_chain_error(dt: str, steps: int) -> float:
+    """(E_n - E_0)/E_0 of RK4 for the 8-chain's lowest mode, in 60-digit decimal arithmetic.
+
+    w^2 = 4 sin^2(pi/8) = 2 - sqrt 2 (unit springs and masses); per step the mode's energy is multiplied by
+    |R(i y)|^2 = 1 - y^6/72 + y^8/576, y = w dt (twoview.physics.linear_theory derives it)."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 60
+        y2 = (2 - Decimal(2).sqrt()) * Decimal(dt) ** 2
+        return float((1 - y2**3 / 72 + y2**4 / 576) ** steps - 1)
+
+
 def test_rk4_reference_matches_amplification_factor(tmp_path):
     s = run_scene(load_scene("chain", ["dt=0.16", "time=102.4"]), tmp_path / "rk4", "reference", progress=False)
     assert s["force_evaluations"] == 4 * 640 + 1
     pred = s["observables"]["predicted_final_rel_error"]
-    assert pred == pytest.approx(-2.992016413772003e-05, rel=1e-9)  # |R(0.765 i * 0.16)|^1280 - 1
-    assert s["energy"]["final_rel_error"] == pytest.approx(pred, rel=1e-6)
+    # The code's prediction (float64, expm1/log1p) against the exact decimal value: rounding only.
+    assert pred == pytest.approx(exact_rk4_chain_error("0.16", 640), rel=1e-12)
+    # The run itself: the amplification factor to 1e-6 relative (rounding over 640 steps is ~1e-13 absolute).
+    assert s["energy"]["final_rel_error"] == pytest.approx(exact_rk4_chain_error("0.16", 640), rel=1e-6)
 
 
 def test_two_mpi_ranks_match_one(tmp_path, verlet_pair):

@@ -182,9 +182,14 @@ def test_entropy_workflow_writes_files_and_refuses_existing(expanding_run, tmp_p
     assert (tmp_path / "ent" / "entropy.png").is_file()
     assert data["time"] == pytest.approx([0.0, 1.0, 2.0])
     assert data["ideal_gas_reference"]["delta_s"] == pytest.approx(math.log(4))
+    # The reported increase is S(last frame) - S(first frame), here computed directly on the float64 frames
+    # (every=2 reads frames 0, 2, 4; the workflow reads float32 positions through MDAnalysis: 1e-5).
+    run_, frames, lo, L = expanding_run
+    first, last = (frame_entropies(x, v, 1.0, [lo, lo], [lo + L, lo + L], H) for _, x, v in (frames[0], frames[4]))
     for key in ("particle", "cell", "total_ke"):
         assert data["delta"][key][0] == 0.0
-        assert data["final_delta"][key] == pytest.approx(rec["entropy"][key][-1] - rec["entropy"][key][0])
+        assert data["final_delta"][key] == pytest.approx(last[key] - first[key], abs=1e-5)
+    assert rec["final_delta"] == data["final_delta"]
     with pytest.raises(InputError, match="already holds"):
         entropy_workflow(run, tmp_path / "ent")
 

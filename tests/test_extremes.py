@@ -20,8 +20,16 @@ def test_dt_just_below_and_above_the_theoretical_limit(tmp_path, engine, integra
     sets = ["mode=all", "amplitude=0.3", f"integrator={integrator}", "steps=5000", "dump_every=5000"]
     ok = run_scene(load_scene("chain", sets + [f"dt={below}"]), tmp_path / "below", engine, progress=False)
     bad = run_scene(load_scene("chain", sets + [f"dt={above}"]), tmp_path / "above", engine, progress=False)
-    # Below the limit no mode grows: Verlet keeps a bounded error, RK4 damps (|R| < 1), never amplifies.
-    assert ok["status"] == "ok" and ok["energy"]["final_rel_error"] < (0.5 if integrator == "verlet" else 1e-12)
+    # Below the limit no mode grows, and the final energy is the exact linear theory's (physics.linear_theory):
+    # RK4 damps every mode by |R(i w dt)|^(2n) < 1; Verlet keeps each mode started at rest within
+    # -(w dt)^2/4 <= E/E0 - 1 <= 0, so the total within [-(w_max dt)^2/4, 0] with w_max = 2.
+    assert ok["status"] == "ok"
+    final = ok["energy"]["final_rel_error"]
+    assert abs(ok["observables"]["final_rel_error_minus_predicted"]) < 1e-10
+    if integrator == "verlet":
+        assert -(2 * below) ** 2 / 4 <= final <= 1e-12
+    else:
+        assert ok["observables"]["predicted_final_rel_error"] < 0 and final < 0
     assert bad["status"] == "unstable" and bad["steps_completed"] < 5000
     assert "step" in bad["message"] and "dt" in bad["message"]
 

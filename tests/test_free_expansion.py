@@ -11,7 +11,6 @@ from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.tables import table_text
 from twoview.engines.reference.system import System
 from twoview.engines.reference.terms import State
-from twoview.neighbors import pairs_within
 from twoview.errors import InputError
 from twoview.physics.kernels import lucy_dwdr, lucy_fscalar, lucy_weight
 from twoview.physics.lucy_fluid import lucy_fourier, mean_field_partition, rpa_partition
@@ -64,11 +63,20 @@ def test_rpa_limits():
     assert mean_field_partition(1.0, 2.0) == {"ke_per_particle": 1.5, "pe_per_particle": 0.5}
 
 
+def brute_force_lattice_energy(scene) -> float:
+    """Sum over all pairs of Lucy's phi(r) = 5/(pi h^2) (1 + 3r/h)(1 - r/h)^3 (h = 3), minimum image by hand."""
+    x, side, h = scene.particles.positions, scene.box.hi[0], 3.0
+    d = x[:, None, :] - x[None, :, :]
+    d -= side * np.round(d / side)
+    r = np.sqrt((d**2).sum(-1))[np.triu_indices(len(x), 1)]
+    s = r[r < h] / h
+    return float(np.sum(5.0 / (math.pi * h * h) * (1 + 3 * s) * (1 - s) ** 3))
+
+
 def test_initial_state_has_e_over_n_two_exactly():
     s = load_scene("free-expansion", ["n=1024"])
     x, v = s.particles.positions, s.particles.velocities
-    _, _, _, r = pairs_within(x, s.box.lo, s.box.hi, s.box.periodic, 3.0)
-    e = 0.5 * np.sum(v * v) + Lucy(3.0).energy(r).sum()
+    e = 0.5 * np.sum(v * v) + brute_force_lattice_energy(s)
     assert e / 1024 == pytest.approx(2.0, abs=1e-13)  # the paper's E = 2N, for the lattice actually built
     assert np.allclose(v.sum(axis=0), 0.0, atol=1e-12)  # quiescent: no net flow
     assert s.box.hi == (32.0, 32.0) and np.all(x < 16.0)  # one square of the 2 x 2 cell
@@ -127,8 +135,8 @@ def short_runs(tmp_path_factory):
     sets = ["n=256", "integrator=verlet", "steps=60", "dump_every=1"]
     out = {}
     for name, engine, extra in (("ref", "reference", []), ("exact", "lammps", []),
-                                ("t1000", "lammps", ["potential=table", "table_points=1000"]),
-                                ("t8000", "lammps", ["potential=table", "table_points=8000"])):
+                                ("t1000", "lammps", ["lammps.potential=table", "lammps.table_points=1000"]),
+                                ("t8000", "lammps", ["lammps.potential=table", "lammps.table_points=8000"])):
         out[name] = run_scene(load_scene("free-expansion", sets + extra), base / name, engine, progress=False)
     return base, out
 
@@ -143,10 +151,17 @@ def test_reference_and_lammps_exact_agree_step_for_step(short_runs):
 
 def test_tabulation_error_is_measured_and_falls_with_points(short_runs):
     base, s = short_runs
-    e1 = s["t1000"]["potential"]["force_error"][0]["force_max_rel_error"]
-    e8 = s["t8000"]["potential"]["force_error"][0]["force_max_rel_error"]
-    # Lucy's F/r is not smooth in r^2 at r = 0, so the error falls only about as 1/points (facts file).
-    assert 1e-5 < e1 < 1e-2 and e8 < e1 / 4
+    exact = s["exact"]["potential"]["force_error"]
+    for k, (m1, m8) in enumerate(zip(s["t1000"]["potential"]["force_error"], s["t8000"]["potential"]["force_error"])):
+        e1, e8 = m1["force_max_rel_error"], m8["force_max_rel_error"]
+        # A table's error is interpolation error, far above the lepton expression's rounding (< 1e-12 above) ...
+        assert e1 > 1e3 * exact[k]["force_max_rel_error"] and e8 > 1e3 * exact[k]["force_max_rel_error"]
+        # ... small for a working table (a wrongly written one is off by O(1)) ...
+        assert e1 < 1e-2
+        # ... and it falls at least as fast as 1/points: Lucy's F/r = 12 C/h^4 (1 - sqrt(u)/h)^2 is smooth in u = r^2
+        # except at u = 0, where its sqrt(u) term limits a spline in u to first order for close pairs (facts file);
+        # 8 times the points must divide the error by at least 4 (1/8 with a factor 2 of slack).
+        assert e8 < e1 / 4
     rec1, _ = compare_runs(base / "ref", base / "t1000")
     rec0, _ = compare_runs(base / "ref", base / "exact")
     assert rec1["max_position_difference"] > 1e3 * rec0["max_position_difference"]
@@ -155,7 +170,10 @@ def test_tabulation_error_is_measured_and_falls_with_points(short_runs):
 def test_observables_recorded(short_runs):
     obs = short_runs[1]["ref"]["observables"]
     assert set(obs) >= {"compensating_ke_per_particle", "ke_per_particle_plateau", "pe_per_particle_plateau"}
-    assert obs["compensating_ke_per_particle"] + obs["initial_pe_per_particle"] == pytest.approx(2.0, abs=1e-12)
+    # Independent of the engine: Phi/N of the n = 256 lattice by brute force, and K/N = 2 - Phi/N (E/N = 2 built).
+    phi = brute_force_lattice_energy(load_scene("free-expansion", ["n=256"])) / 256
+    assert obs["initial_pe_per_particle"] == pytest.approx(phi, rel=1e-12)
+    assert obs["compensating_ke_per_particle"] == pytest.approx(2.0 - phi, rel=1e-12)
 
 
 def test_quick_validation_passes(tmp_path):

@@ -1,6 +1,7 @@
 """Energy partition of the free expansion (Hoover 2007, section III): K/N and Phi/N plateaus, workflow."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -32,8 +33,11 @@ def test_plateau_over_the_last_quarter(tmp_path):
     assert np.allclose(p["ke_per_particle"], ke) and np.allclose(p["pe_per_particle"], pe)
     win = t >= 15.0  # t runs 0..20: the last quarter starts at 15
     assert p["plateau"]["window"] == pytest.approx([15.0, 20.0]) and p["plateau"]["rows"] == win.sum() == 101
-    assert p["plateau"]["ke_per_particle"]["mean"] == pytest.approx(np.mean(ke[win]), rel=1e-12)
-    assert p["plateau"]["pe_per_particle"]["std"] == pytest.approx(np.std(pe[win]), rel=1e-12)
+    # The window holds t_k = 15 + 0.05 k, k = 0..100: the mean of 1.5 (1 - exp(-t/2)) there is a geometric sum,
+    # 1.5 - 1.5 e^{-7.5} (1 - e^{-0.025 * 101}) / (101 (1 - e^{-0.025})); the noise (std 0.01) moves it by ~1e-3.
+    geometric = 1.5 - 1.5 * math.exp(-7.5) * (1 - math.exp(-0.025 * 101)) / (101 * (1 - math.exp(-0.025)))
+    assert p["plateau"]["ke_per_particle"]["mean"] == pytest.approx(geometric, abs=3 * 0.01 / math.sqrt(101))
+    assert p["plateau"]["pe_per_particle"]["std"] == pytest.approx(p["plateau"]["ke_per_particle"]["std"], rel=1e-12)
     # 1.5 (1 - e^{-t/2}) over t in [15, 20]: within 1e-3 of 3/2, noise 0.01/sqrt(101) = 1e-3.
     assert p["plateau"]["ke_per_particle"]["mean"] == pytest.approx(1.5, abs=5e-3)
     assert p["plateau"]["e_per_particle"]["mean"] == pytest.approx(2.0, abs=1e-12)  # E/N = 2 by construction
@@ -69,3 +73,21 @@ def test_partition_workflow_writes_files_and_refuses_existing(tmp_path):
         partition_workflow(tmp_path / "nope", tmp_path / "out2")  # failure leaves no output directory
     assert not (tmp_path / "out2").exists()
     assert not any(p.name.startswith(".out2") for p in tmp_path.iterdir())
+
+
+def test_plateau_of_an_alternating_tail_has_its_closed_form(tmp_path):
+    # K/N = 1.5 + 0.01 (-1)^k on the last quarter (101 rows, 51 of them +): mean 1.5 + 0.01/101 and, from
+    # E[x^2] - mean^2 with deviations +-0.01, std 0.01 sqrt(1 - 1/101^2); the earlier rows (K/N = 0) must not count.
+    run = tmp_path / "alt"
+    run.mkdir()
+    steps = np.arange(401)
+    t = 0.05 * steps
+    ke = np.where(t >= 15.0, 1.5 + 0.01 * (-1.0) ** steps, 0.0)
+    rows = "".join(f"{k},{float(ti)!r},{float(e)!r},{float(2 - e)!r},2.0\n" for k, ti, e in zip(steps, t, ke))
+    (run / "thermo.csv").write_text("step,time,ke,pe,etotal\n" + rows)
+    (run / "summary.json").write_text(json.dumps({"dt": 0.05, "n_particles": 1}))
+    p = energy_partition(run)["plateau"]
+    assert p["rows"] == 101 and p["window"] == [15.0, 20.0]
+    assert p["ke_per_particle"]["mean"] == pytest.approx(1.5 + 0.01 / 101, rel=1e-14)
+    assert p["ke_per_particle"]["std"] == pytest.approx(0.01 * math.sqrt(1 - 1 / 101**2), rel=1e-10)
+    assert p["pe_per_particle"]["mean"] == pytest.approx(0.5 - 0.01 / 101, rel=1e-14)

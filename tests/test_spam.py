@@ -59,6 +59,32 @@ def test_monaghans_trick_reduces_interpenetration_and_conserves(tmp_path):
         assert s["energy"]["max_abs_rel_error"] < 1e-5  # K + sum m e to RK4's error
     frames = list(iter_frames(tmp_path / "x1" / "traj.dump"))
     assert {"rho", "e"} <= set(frames[-1].columns)
+    # The command: I(t) of both runs and Fig. 8, its final values those of the runs' observables.
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "twoview", "interpenetration", str(tmp_path / "x0"), str(tmp_path / "x1"),
+                        "-o", str(tmp_path / "fig8")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((tmp_path / "fig8" / "interpenetration.json").read_text())["runs"]
+    assert (tmp_path / "fig8" / "fig8.png").is_file()
+    finals = {label.split(":")[0]: v["final"] for label, v in rec.items()}
+    assert finals["x0"] == pytest.approx(out[0]["observables"]["interpenetration_final"], rel=1e-12)
+    assert finals["x1"] == pytest.approx(out[1]["observables"]["interpenetration_final"], rel=1e-12)
+    # At t = 0 both runs start from the same labelled lattice: I(0) by hand, on 5 x 5 cells of 3.2 (round(16 / 3)),
+    # as the mass-weighted mixing entropy H(f) / ln 2 of each cell's label-2 fraction f.
+    first = frames[0]
+    cell = np.floor(first.x[:, :2] / 3.2).astype(int)
+    total = weight = 0.0
+    for c in {tuple(k) for k in cell}:
+        inside = np.all(cell == c, axis=1)
+        f = np.mean(first.types[inside] == 2)
+        h = 0.0 if f in (0.0, 1.0) else -(f * np.log(f) + (1 - f) * np.log(1 - f)) / np.log(2)
+        total += inside.sum() * h
+        weight += inside.sum()
+    for v in rec.values():
+        assert v["interpenetration"][0] == pytest.approx(total / weight, rel=1e-12)
 
 
 def test_lammps_sph_matches_the_reference_step_for_step(tmp_path):

@@ -24,10 +24,14 @@ def test_stability_study_matches_linear_theory_on_the_chain(tmp_path):
                                                                             "lammps/verlet"}
     for r in s["rows"]:
         assert set(r) >= {"engine", "integrator", "max_stable_dt", "theory_dt", "runs"}
-        # Theory: w_max dt = 2 sqrt 2 (RK4), 2 (Verlet), w_max = 2.  5000 steps resolve a growth rate
-        # |R|^2 - 1 ~ 14 eps per step down to eps ~ 3e-5 (see the RK4 amplification factor).
-        assert r["max_stable_dt"] <= r["first_unstable_dt"]
-        assert r["max_stable_dt"] == pytest.approx(r["theory_dt"], rel=1e-4)
+        # Theory: w_max dt = 2 sqrt 2 (RK4), 2 (Verlet), w_max = 2: below it no mode grows, so no trial there can
+        # be unstable.  Just above it a trial of 5000 steps must grow the energy beyond the bound: for RK4
+        # |R(iy)|^2 = 1 + 5.03 (y - 2 sqrt 2) near the limit (y^5/36 there), and the top mode holds a quarter of
+        # the energy, so |R|^(2 * 5000) > 5 needs y - 2 sqrt 2 > 6.4e-5, dt above theory by 2.3e-5 relative;
+        # Verlet's growth beyond w dt = 2 is faster (|lambda| - 1 ~ sqrt(w dt - 2)).  Bisection stops at 1e-4.
+        theory, lo, hi = r["theory_dt"], r["max_stable_dt"], r["first_unstable_dt"]
+        assert lo < hi and hi > theory
+        assert theory * (1 - 1e-4) <= lo and hi <= theory * (1 + 2.5e-5) + 1e-4 * lo
         assert r["runs"] <= 24
 
 

@@ -6,7 +6,9 @@ import sys
 
 import pytest
 
-from twoview.compare import compare_to_dir
+import numpy as np
+
+from twoview.compare import compare_runs, compare_to_dir
 from twoview.workflows.run import run_scene
 from twoview.scenes import load_scene
 from twoview.workflows.timestep_study import fit_slope, run_study
@@ -26,9 +28,25 @@ def test_compare_writes_record_and_figure(tmp_path):
     rec = compare_to_dir(tmp_path / "a", tmp_path / "b", tmp_path / "c")
     saved = json.loads((tmp_path / "c" / "comparison.json").read_text())
     assert (tmp_path / "c" / "comparison.png").stat().st_size > 10_000
-    for key in ("max_position_difference", "max_velocity_difference", "max_energy_difference", "n_frames_compared"):
-        assert saved[key] == rec[key]
-    assert rec["n_frames_compared"] == 21 and rec["max_position_difference"] < 1e-12
+    assert saved["n_frames_compared"] == rec["n_frames_compared"] == 21  # steps 0, 10, ..., 200
+    assert saved["max_position_difference"] == rec["max_position_difference"] < 1e-12
+
+
+def test_compare_matches_the_exact_verlet_phase_error(tmp_path):
+    # Velocity Verlet moves the chain's lowest mode as u_i = A cos(theta t/dt) cos(2 pi i/8), cos theta =
+    # 1 - (w dt)^2/2, w = 2 sin(pi/8): two timesteps drift apart in phase, and at each common time the largest
+    # particle difference (|cos(2 pi i/8)| = 1 at i = 0) is A |cos(theta_a t/dt_a) - cos(theta_b t/dt_b)|.
+    for dt, name in ((0.08, "a"), (0.04, "b")):
+        scene = load_scene("chain", ["integrator=verlet", f"dt={dt}", "time=40.96", "dump_every=32"])
+        run_scene(scene, tmp_path / name, "reference", progress=False)
+    rec, series = compare_runs(tmp_path / "a", tmp_path / "b")
+    w = 2 * np.sin(np.pi / 8)
+    t = series["frame_time"]
+    ua = np.cos(np.arccos(1 - (w * 0.08) ** 2 / 2) * t / 0.08)
+    ub = np.cos(np.arccos(1 - (w * 0.04) ** 2 / 2) * t / 0.04)
+    assert len(t) == 17  # frames every 32 steps of dt = 0.08 meet the dt = 0.04 frames every 64 steps: t = 0..40.96
+    assert np.allclose(series["position_difference"], 0.5 * np.abs(ua - ub), rtol=0, atol=1e-12)
+    assert rec["max_position_difference"] == pytest.approx(0.5 * np.max(np.abs(ua - ub)), abs=1e-12)
 
 
 def test_timestep_study_slopes(tmp_path):

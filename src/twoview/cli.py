@@ -427,10 +427,13 @@ def cmd_interpenetration(args) -> int:
 def cmd_column(args) -> int:
     r = column_workflow(args.run_dir, args.out, times=args.times)
     hyd = r["hydrostatic_estimate"]
+    fmt = lambda v, f: "none" if v is None else format(v, f)  # noqa: E731
+    voids, evaporated = r["collapse"]["void_count"], r["collapse"]["evaporated"]
     print(f"equilibrated height {r['equilibrated_height']:g} (cold-lattice hydrostatics "
-          f"{hyd['height']:.1f}; the paper: about 80); lattice sound speed {r['lattice_sound_speed']:.3f} "
-          f"(the paper: about 9); front speed {r['front_speed']:.3g}; voids at the end "
-          f"{r['collapse']['void_count'][-1]}, evaporated {r['collapse']['evaporated'][-1]} -> {args.out}/fig9.png")
+          f"{fmt(hyd['height'] if hyd else None, '.1f')}; the paper: about 80); lattice sound speed "
+          f"{r['lattice_sound_speed']:.3f} (the paper: about 9); front speed {fmt(r['front_speed'], '.3g')}; "
+          f"voids at the end {voids[-1] if voids else 'none'}, evaporated {evaporated[-1] if evaporated else 'none'} "
+          f"-> {args.out}/fig9.png")
     return 0
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bonds import harmonic_bond_fscalar
-from .linear_theory import rk4_energy_ratio, rk4_stability_limit, verlet_stability_limit
+from .linear_theory import rk4_energy_change, rk4_stability_limit, verlet_stability_limit
 
 
 def frequencies(n: int, spring: float, mass: float) -> np.ndarray:
@@ -62,8 +62,7 @@ def rk4_final_rel_error(n: int, mode: str, amplitude: float, spring: float, mass
     """Exact (E_n - E_0)/E_0 of classic RK4 after ``steps`` steps from rest: each mode's energy is
     multiplied by |R(i w dt)|^2 per step."""
     u0 = displacements(n, mode, amplitude, spring, mass)
-    ratio = rk4_energy_ratio(u0, np.zeros(n), stiffness_matrix(n, spring), np.full(n, mass), dt, steps)
-    return float(ratio) - 1.0
+    return float(rk4_energy_change(u0, np.zeros(n), stiffness_matrix(n, spring), np.full(n, mass), dt, steps))
 
 
 def verlet_max_rel_error(n: int, mode: str, spring: float, mass: float, dt: float, steps: int) -> tuple[float, float]:

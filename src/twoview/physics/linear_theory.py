@@ -47,12 +47,28 @@ def modal_energies(u, v, stiffness, masses):
     return 0.5 * (b**2 + (w * a) ** 2), w
 
 
+def rk4_energy_loss(y):
+    """1 - |R(i y)|^2 = y^6/72 - y^8/576 (y = w dt): the energy a mode loses per RK4 step, relative, without the
+    cancellation of computing |R|^2 first."""
+    y2 = np.asarray(y, float) ** 2
+    return y2 * y2 * y2 * (1.0 / 72.0 - y2 / 576.0)
+
+
+def rk4_energy_change(u, v, stiffness, masses, dt: float, steps):
+    """Exact (E_n - E_0) / E_0 of classic RK4 after ``steps`` (int or array) steps of ``dt``.
+
+    Per mode E_n/E_0 = (1 - c)^n with c = :func:`rk4_energy_loss`, summed as
+    expm1(n log1p(-c)), so that a change of 1e-11 keeps its digits."""
+    e, w = modal_energies(u, v, stiffness, masses)
+    c = rk4_energy_loss(w * dt)
+    steps = np.asarray(steps, float)
+    change = np.expm1(steps.reshape(1, -1) * np.log1p(-c)[:, None])
+    return np.sum(e[:, None] * change, axis=0).reshape(steps.shape) / e.sum()
+
+
 def rk4_energy_ratio(u, v, stiffness, masses, dt: float, steps):
     """Exact E_n / E_0 of classic RK4 after ``steps`` (int or array) steps of ``dt``."""
-    e, w = modal_energies(u, v, stiffness, masses)
-    g = np.abs(rk4_amplification(1j * w * dt)) ** 2  # per-step energy factor of each mode
-    steps = np.asarray(steps, float)
-    return np.sum(e[:, None] * g[:, None] ** steps.reshape(1, -1), axis=0).reshape(steps.shape) / e.sum()
+    return 1.0 + rk4_energy_change(u, v, stiffness, masses, dt, steps)
 
 
 def verlet_shadow_energy(kinetic, potential, forces, masses, dt: float):

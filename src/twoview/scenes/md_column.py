@@ -55,6 +55,7 @@ class MdColumnBuilder(SceneBuilder):
     observables_doc = {
         "equilibrated_height": "height of the column at the release: where the laterally averaged density falls "
                                "to half its bulk value (twoview.analysis.column)",
+        "bulk_density": "density of the column's lower part at the release (the median over the lower third of slabs)",
         "lattice_sound_speed": "sqrt(dP/drho) of the cold triangular lattice at the stress-free density sqrt(4/3)",
         "front_speed": "speed of the lateral expansion front after the release (fit of the half-width against time)",
         "void_count_final": "internal voids at the end (regions of the Lucy-averaged density below half the bulk, "

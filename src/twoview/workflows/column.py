@@ -29,11 +29,12 @@ def column_workflow(run_dir, out_dir, times=None) -> dict:
     if times is None:  # the paper's: the collapse interval in quarters
         times = list(np.linspace(t_rel, scene.run.time, 5))
     frames = snapshots(run_dir, scene.run.dt, times)
+    front = front_speed(s)
     with staged(out_dir) as stage:
         record = {"run": str(run_dir), "engine": summary["engine"], "equilibrated_height": s["height"],
                   "bulk_density": s["bulk_density"], "hydrostatic_estimate": hydro,
                   "paper_height": "about 80", "lattice_sound_speed": c, "paper_sound_speed": "about 9",
-                  "front_speed": front_speed(s), "front_speed_over_sound_speed": (front_speed(s) or 0.0) / c,
+                  "front_speed": front, "front_speed_over_sound_speed": None if front is None else front / c,
                   "profile": {"y": s["profile_y"].tolist(), "rho": s["profile_rho"].tolist()},
                   "collapse": {k: s[k].tolist() for k in ("time", "half_width", "void_count", "void_area",
                                                           "evaporated")}}

@@ -34,17 +34,13 @@ def test_the_base_builder_has_a_default_for_every_hook_but_build():
         b.build({})
 
 
-SMALL = {"chain": ["steps=20"], "free-expansion": ["n=256", "steps=4"], "collision": ["steps=20"],
-         "spam-free-expansion": ["n=256", "steps=4"], "sph-gas": ["n=256", "steps=4"],
-         "md-column": ["n=200", "width=10", "equilibration=0.05", "collapse=0.05", "dump_every=2"]}
-
-
-@pytest.mark.parametrize("name", sorted(SMALL))
+@pytest.mark.parametrize("name", sorted(builtin_scenes()))
 def test_every_observable_a_scene_reports_is_documented(tmp_path, name):
-    assert set(SMALL) == set(builtin_scenes())  # a new scene must be added here
-    s = run_scene(load_scene(name, SMALL[name]), tmp_path / "r", "reference", progress=False)
+    # Two steps of every built-in scene at its own size: each observable it reports (pure ones and those of its
+    # run-directory analyses) must be documented in its observables_doc.
+    s = run_scene(load_scene(name, ["steps=2", "dump_every=1"]), tmp_path / "r", "reference", progress=False)
     assert s["status"] == "ok" and s["observables"]
-    assert set(s["observables"]) <= set(get_builder(name).observables_doc)
+    assert set(s["observables"]) <= set(get_builder(read_scene_file(name)[1]["scene"]).observables_doc)
 
 
 def test_lammps_runs_an_rk4_scene_with_verlet_unless_rk4_was_asked_for(tmp_path):

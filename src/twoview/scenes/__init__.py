@@ -1,16 +1,36 @@
-"""The built-in scene builders (one module each, see twoview.scene.builder for the protocol) and scene loading."""
+"""The scene builders and scene loading.
+
+Every module of this package is a scene: it defines ``BUILDER``, an instance of a
+:class:`twoview.scene.builder.SceneBuilder` subclass (the protocol, with every
+hook and its default), registered here under ``BUILDER.name``.  Adding a module
+adds the scene; nothing else lists it.
+"""
 
 from __future__ import annotations
+
+import importlib
+import pkgutil
 
 from ..errors import InputError
 from ..scene.builder import SceneBuilder
 from ..scene.loader import builtin_scenes, read_scene_file, resolve
 from ..scene.model import Scene
-from . import chain, collision, free_expansion, md_column, spam_free_expansion, sph_gas
 
-BUILDERS: dict[str, SceneBuilder] = {b.name: b for b in (
-    chain.BUILDER, free_expansion.BUILDER, collision.BUILDER, spam_free_expansion.BUILDER, sph_gas.BUILDER,
-    md_column.BUILDER)}
+
+def _discover() -> dict[str, SceneBuilder]:
+    builders = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        builder = module.__dict__.get("BUILDER")
+        if not isinstance(builder, SceneBuilder):
+            raise TypeError(f"scene module {module.__name__} must define BUILDER, a SceneBuilder instance")
+        if builder.name in builders:
+            raise TypeError(f"two scene modules define the builder {builder.name!r}")
+        builders[builder.name] = builder
+    return builders
+
+
+BUILDERS: dict[str, SceneBuilder] = _discover()
 
 __all__ = ["BUILDERS", "builtin_scenes", "get_builder", "load_scene"]
 

@@ -70,28 +70,45 @@ def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v, extr
     fh.write(body + "\n")
 
 
-def iter_frames(path: str | Path) -> Iterator[Frame]:
-    """Stream frames of a dump file in float64, sorted by id (memory: one frame)."""
+def _header(fh, path: Path):
+    """The next frame's (step, n, box flags, bounds (3, 2), column names), or None at the end of the file."""
+    line = fh.readline()
+    if not line:
+        return None
+    if not line.startswith("ITEM: TIMESTEP"):
+        raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {line.strip()[:40]!r}")
+    try:
+        step = int(fh.readline())
+        if not fh.readline().startswith("ITEM: NUMBER OF ATOMS"):
+            raise ValueError("no NUMBER OF ATOMS line")
+        n = int(fh.readline())
+        flags = fh.readline().split()[3:6]
+        bounds = np.array([[float(t) for t in fh.readline().split()[:2]] for _ in range(3)])
+        names = fh.readline().split()[2:]
+    except (ValueError, IndexError) as err:
+        raise ReadError(f"{path}: malformed frame header ({err})") from None
+    return step, n, flags, bounds, names
+
+
+def _open(path: str | Path) -> Path:
     path = Path(path)
     if not path.is_file():
         raise ReadError(f"trajectory {str(path)!r} does not exist")
+    return path
+
+
+def iter_frames(path: str | Path) -> Iterator[Frame]:
+    """Stream frames of a dump file in float64, sorted by id (memory: one frame).
+
+    A frame repeated at the start of a new LAMMPS ``run`` (same or earlier step) is skipped."""
+    path = _open(path)
     last_step = None
     with path.open() as fh:
-        while True:
-            line = fh.readline()
-            if not line:
-                return
-            if not line.startswith("ITEM: TIMESTEP"):
-                raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {line.strip()[:40]!r}")
+        while (head := _header(fh, path)) is not None:
+            step, n, flags, bounds, names = head
             try:
-                step = int(fh.readline())
-                fh.readline()
-                n = int(fh.readline())
-                flags = fh.readline().split()[3:6]
-                bounds = np.array([[float(t) for t in fh.readline().split()[:2]] for _ in range(3)])
-                names = fh.readline().split()[2:]
                 data = np.loadtxt(fh, max_rows=n, ndmin=2) if n else np.zeros((0, len(names)))
-            except (ValueError, IndexError) as err:
+            except ValueError as err:
                 raise ReadError(f"{path}: malformed frame ({err})") from None
             if data.shape != (n, len(names)) or "id" not in names:
                 raise ReadError(f"{path}: frame at step {step} is truncated or lacks an id column")
@@ -100,38 +117,23 @@ def iter_frames(path: str | Path) -> Iterator[Frame]:
             cols = {nm: data[:, k] for k, nm in enumerate(names)}
             periodic = tuple(f == "pp" for f in flags) if len(flags) == 3 else (False, False, False)
             if last_step is not None and step <= last_step:
-                continue  # a frame repeated at the start of a new LAMMPS run
+                continue
             last_step = step
             yield Frame(step, periodic, bounds[:, 0], bounds[:, 1], cols.pop("id").astype(np.int64),
                         cols.pop("type", np.ones(n)).astype(np.int64), cols)
 
 
 def frame_steps(path: str | Path) -> np.ndarray:
-    """The TIMESTEP of every frame (int64 array), read from the frame headers without parsing the atom rows.
-
-    Each frame is ITEM: TIMESTEP, the step, ITEM: NUMBER OF ATOMS, n, ITEM: BOX BOUNDS and its three lines,
-    ITEM: ATOMS and n rows; the count n is read from every frame."""
-    path = Path(path)
-    if not path.is_file():
-        raise ReadError(f"trajectory {str(path)!r} does not exist")
+    """The TIMESTEP of every frame in the file (int64 array, repeats included, as MDAnalysis counts frames),
+    read from the frame headers without parsing the atom rows."""
+    path = _open(path)
     steps = []
     with path.open() as fh:
-        while True:
-            head = fh.readline()
-            if not head:
-                break
-            if not head.startswith("ITEM: TIMESTEP"):
-                raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {head.strip()[:40]!r}")
-            try:
-                steps.append(int(fh.readline()))
-                if not fh.readline().startswith("ITEM: NUMBER OF ATOMS"):
-                    raise ValueError("no NUMBER OF ATOMS line")
-                n = int(fh.readline())
-            except ValueError as err:
-                raise ReadError(f"{path}: malformed frame header ({err})") from None
-            for _ in range(n + 5):  # BOX BOUNDS and its 3 lines, ATOMS, n rows
+        while (head := _header(fh, path)) is not None:
+            steps.append(head[0])
+            for _ in range(head[1]):
                 if not fh.readline():
-                    raise ReadError(f"{path}: frame at step {steps[-1]} is truncated")
+                    raise ReadError(f"{path}: frame at step {head[0]} is truncated")
     return np.asarray(steps, dtype=np.int64)
 
 

@@ -40,6 +40,8 @@ def evaluate_check(spec: CheckSpec, ctx: Context) -> tuple[list[Check], list[str
             except NotApplicable as why:
                 skipped.append(f"{name}: not applicable ({why})")
                 continue
+            except ValueError as err:
+                raise InputError(f"check {spec.name}: {err}") from None
             allowance += extra
         checks.append(Check(name, item.value, expected, spec.tolerance, spec.source, kind=spec.compare,
                             allowance=allowance, note=item.note))

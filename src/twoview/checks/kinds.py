@@ -17,13 +17,17 @@ fluctuation, a theory's own uncertainty), summed from the case's
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
+
+import numpy as np
 
 KINDS = ("absolute", "relative", "upper", "lower", "range")
 
 
 def _finite(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    """A finite real number (Python or NumPy), not a boolean."""
+    return isinstance(x, numbers.Real) and not isinstance(x, (bool, np.bool_)) and math.isfinite(x)
 
 
 def limits(kind: str, expected, tolerance: float, allowance: float) -> tuple[float, float]:

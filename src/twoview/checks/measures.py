@@ -171,7 +171,7 @@ def _m_observable_difference(ctx, runs, key, relative=False):
     va, vb = (r.summary.get("observables", {}).get(key) for r in (a, b))
     if va is None or vb is None:
         return [Measured(None, None, run_context(a), note=f"{key} missing: {a.name} {va}, {b.name} {vb}")]
-    diff = abs(va - vb) / abs(vb) if relative else abs(va - vb)
+    diff = abs(va - vb) if not relative else (abs(va - vb) / abs(vb) if vb else math.inf)
     return [Measured(None, float(diff) if math.isfinite(diff) else None, run_context(a),
                      note=f"{a.name} {va:.6g}, {b.name} {vb:.6g}")]
 

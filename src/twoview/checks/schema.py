@@ -112,6 +112,14 @@ def _take(table: dict, key: str, kind, where: str, default=...):
     return float(v) if kind is float else v
 
 
+def _number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _positive(x) -> bool:
+    return _number(x) and x > 0
+
+
 def _strings(table: dict, key: str, where: str) -> tuple:
     v = _take(table, key, list, where, [])
     if not all(isinstance(s, str) for s in v):
@@ -148,19 +156,24 @@ def _runs(data: dict, path: Path) -> tuple[dict, dict]:
         if "time" in over and "steps" in over:
             raise InputError(f"{where} sets both time and steps; keep one")
         dts = t.get("dt")
-        if isinstance(dts, list):
-            if not dts or not all(isinstance(d, (int, float)) and not isinstance(d, bool) and d > 0 for d in dts):
-                raise InputError(f"{where}: dt must be a positive number or a list of them, got {dts!r}")
+        if dts is not None:
+            dts = dts if isinstance(dts, list) else [dts]
+            if not dts or not all(_positive(d) for d in dts):
+                raise InputError(f"{where}: dt must be a positive number or a list of them, got {t['dt']!r}")
             dts = [float(d) for d in dts]
-        elif dts is not None:
-            dts = [_take(t, "dt", float, where)]
+            if len({f"{d:g}" for d in dts}) != len(dts):
+                raise InputError(f"{where}: the dt values {t['dt']!r} repeat (as the run names write them, {{:g}})")
         if dts is not None and "dt_factor" in t:
             raise InputError(f"{where} sets both dt and dt_factor; keep one")
         factor = _take(t, "dt_factor", float, where, None)
+        if factor is not None and not factor > 0:
+            raise InputError(f"{where}: dt_factor must be positive, got {factor!r}")
+        ranks = _take(t, "ranks", int, where, 1)
+        if ranks < 1:
+            raise InputError(f"{where}: ranks must be at least 1, got {ranks!r}")
         inherit = _strings(t, "inherit", where) if "inherit" in t else None
         common = dict(group=group, engine=engine, sets=_strings(t, "set", where), dt_factor=factor,
-                      scene=_take(t, "scene", str, where, None), inherit=inherit,
-                      ranks=_take(t, "ranks", int, where, 1))
+                      scene=_take(t, "scene", str, where, None), inherit=inherit, ranks=ranks)
         if isinstance(t.get("dt"), list):
             names = []
             for dt in dts:
@@ -213,8 +226,7 @@ def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
         if has_expected:
             if compare == "range":
                 expected = _take(t, "expected", list, where)
-                if len(expected) != 2 or not all(isinstance(e, (int, float)) for e in expected) or \
-                        not expected[0] <= expected[1]:
+                if len(expected) != 2 or not all(_number(e) for e in expected) or not expected[0] <= expected[1]:
                     raise InputError(f"{where}: a range needs expected = [lo, hi] with lo <= hi, got {expected!r}")
                 expected = [float(e) for e in expected]
             else:
@@ -224,8 +236,10 @@ def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
         tolerance = _take(t, "tolerance", float, where, 0.0)
         if tolerance < 0 or (compare == "range" and tolerance):
             raise InputError(f"{where}: tolerance must be >= 0 (and absent for a range), got {tolerance!r}")
-        if compare in ("absolute", "relative") and tolerance == 0 and not t.get("allowance") and theory is None:
-            raise InputError(f"{where}: an {compare} comparison needs a tolerance or an allowance")
+        if compare in ("absolute", "relative") and tolerance == 0 and not t.get("allowance") and \
+                not (theory is not None and THEORIES[theory].gives_allowance):
+            raise InputError(f"{where}: {'an' if compare == 'absolute' else 'a'} {compare} comparison needs a tolerance "
+                             "or an allowance")
         allowance = _take(t, "allowance", dict, where, {})
         for key, factor in allowance.items():
             _take(allowance, key, float, f"{where} allowance")

@@ -1,7 +1,7 @@
 """Measurements of the fluid column (Hoover 2007, section V): height, density profile, front, voids, evaporation.
 
 * density profile: particles per unit area in slabs of height 1 across the column's width;
-* height: the highest slab whose density is at least half the bulk (the median over the lower half);
+* height: the highest slab whose density is at least half the bulk (the median over the lower third of the slabs);
 * front: the half-width (99th minus 1st percentile of x, halved) against time after the release; its
   speed is a least-squares slope over the collapse;
 * voids: the density smoothed with Lucy's weight (range 2, on cells of 0.5) below half the bulk, in
@@ -22,8 +22,10 @@ from ..trajio import iter_frames
 
 
 def density_profile(x: np.ndarray, width: float, dy: float = 1.0):
+    """(slab centres, particles per unit area) in half-open slabs [k dy, (k + 1) dy) from y = 0 up to the highest
+    particle (at least one slab)."""
     y = x[:, 1]
-    edges = np.arange(0.0, max(y.max(), 1.0) + dy, dy)
+    edges = np.arange(max(1, int(np.floor(y.max() / dy)) + 1) + 1) * dy
     counts, _ = np.histogram(y, edges)
     return 0.5 * (edges[1:] + edges[:-1]), counts / (width * dy)
 

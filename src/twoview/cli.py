@@ -258,8 +258,8 @@ def _overrides(args) -> dict:
 
 def _fixed(args) -> tuple[str, ...]:
     """The run settings the user gave explicitly (an engine's policy leaves them alone)."""
-    keys = {a.split("=", 1)[0].strip().rpartition(".")[2] for a in getattr(args, "sets", [])}
-    return ("integrator",) if getattr(args, "integrator", None) is not None or "integrator" in keys else ()
+    keys = {a.split("=", 1)[0].strip().rpartition(".")[2] for a in args.sets}
+    return ("integrator",) if args.integrator is not None or "integrator" in keys else ()
 
 
 def _notes(notes) -> None:

@@ -13,13 +13,13 @@ import numpy as np
 
 def harmonic_bond_energy(r, k: float, r0: float):
     """Energy of springs of length ``r`` (array), stiffness ``k``, rest length ``r0``."""
-    dr = np.asarray(r, float) - r0
+    dr = np.asarray(r) - r0
     return 0.5 * k * dr * dr
 
 
 def harmonic_bond_fscalar(r, k: float, r0: float):
     """``F/r`` for springs of length ``r``: the force on i from j is ``fscalar * (x_i - x_j)``."""
-    r = np.asarray(r, float)
+    r = np.asarray(r)
     rk = lammps_bond_coeff(k) * (r - r0)
     return np.where(r > 0.0, -2.0 * rk / np.where(r > 0.0, r, 1.0), 0.0)
 
@@ -39,7 +39,7 @@ class HarmonicSpring:
         return harmonic_bond_energy(r, self.k, self.r0)
 
     def force(self, r):
-        return -self.k * (np.asarray(r, float) - self.r0)
+        return -self.k * (np.asarray(r) - self.r0)
 
     def table_range(self) -> tuple[float, float]:
         """Bond lengths a table must cover: 0.05 r0 to 3 r0."""

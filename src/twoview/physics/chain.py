@@ -30,9 +30,11 @@ def excited_modes(n: int, mode: str) -> list[int]:
     return list(range(1, n // 2 + 1)) if mode == "all" else [int(mode)]
 
 
-def displacements(n: int, mode: str, amplitude: float, spring: float = 1.0, mass: float = 1.0) -> np.ndarray:
-    """Initial displacements u_i (n,) of the selected mode(s), largest |u_i| = amplitude."""
-    w = frequencies(n, spring, mass)
+def displacements(n: int, mode: str, amplitude: float) -> np.ndarray:
+    """Initial displacements u_i (n,) of the selected mode(s), largest |u_i| = amplitude.
+
+    The weights w_1/w_q of mode = "all" do not depend on k/m, which scales every frequency alike."""
+    w = frequencies(n, 1.0, 1.0)
     i = np.arange(n)
     u = np.zeros(n)
     for q in excited_modes(n, mode):
@@ -61,7 +63,7 @@ def rk4_final_rel_error(n: int, mode: str, amplitude: float, spring: float, mass
                         steps: int) -> float:
     """Exact (E_n - E_0)/E_0 of classic RK4 after ``steps`` steps from rest: each mode's energy is
     multiplied by |R(i w dt)|^2 per step."""
-    u0 = displacements(n, mode, amplitude, spring, mass)
+    u0 = displacements(n, mode, amplitude)
     return float(rk4_energy_change(u0, np.zeros(n), stiffness_matrix(n, spring), np.full(n, mass), dt, steps))
 
 

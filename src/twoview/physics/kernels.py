@@ -46,19 +46,19 @@ def lucy_constant(h: float, dim: int = 2) -> float:
 
 def lucy_weight(r, h: float, dim: int = 2):
     """w(r) for r >= 0 (array), zero beyond h."""
-    s = np.asarray(r, float) / h
+    s = np.asarray(r) / h
     return np.where(s < 1.0, lucy_constant(h, dim) * (1.0 + 3.0 * s) * (1.0 - s) ** 3, 0.0)
 
 
 def lucy_dwdr(r, h: float, dim: int = 2):
     """dw/dr = -12 C_d/h^(d+1) (r/h)(1 - r/h)^2, zero beyond h."""
-    s = np.asarray(r, float) / h
+    s = np.asarray(r) / h
     return np.where(s < 1.0, -12.0 * lucy_constant(h, dim) / h * s * (1.0 - s) ** 2, 0.0)
 
 
 def lucy_fscalar(r, h: float, dim: int = 2):
     """-(1/r) dw/dr = 12 C_d/h^(d+2) (1 - r/h)^2 for r < h, else 0."""
-    s = np.asarray(r, float) / h
+    s = np.asarray(r) / h
     return np.where(s < 1.0, 12.0 * lucy_constant(h, dim) / (h * h) * (1.0 - s) ** 2, 0.0)
 
 
@@ -104,13 +104,13 @@ def lucy_lepton(h: float, dim: int = 2) -> str:
 
 def quartic_weight_rsq(r2, h: float, dim: int = 2) -> np.ndarray:
     """The quartic kernel Q_d/h^d (1 - r^2/h^2)^4 for squared distances r2, zero beyond h."""
-    t = np.clip(1.0 - np.asarray(r2, float) / (h * h), 0.0, None)
+    t = np.clip(1.0 - np.asarray(r2) / (h * h), 0.0, None)
     return QUARTIC_NORMALISATION[dim] / h**dim * t**4
 
 
 def quartic_wfd_rsq(r2, h: float, dim: int = 2) -> np.ndarray:
     """(1/r) dw/dr of the quartic kernel: -8 Q_d/h^(d+2) (1 - r^2/h^2)^3."""
-    t = np.clip(1.0 - np.asarray(r2, float) / (h * h), 0.0, None)
+    t = np.clip(1.0 - np.asarray(r2) / (h * h), 0.0, None)
     return -8.0 * QUARTIC_NORMALISATION[dim] / h ** (dim + 2) * t**3
 
 
@@ -130,7 +130,7 @@ def kernel_w(kind: str, r2, h: float, dim: int) -> np.ndarray:
     if bad:
         raise InputError(bad)
     if kind == "lucy":
-        return lucy_weight(np.sqrt(np.asarray(r2, float)), h, dim)
+        return lucy_weight(np.sqrt(np.asarray(r2)), h, dim)
     return quartic_weight_rsq(r2, h, dim)
 
 
@@ -140,7 +140,7 @@ def kernel_wfd(kind: str, r2, h: float, dim: int) -> np.ndarray:
     if bad:
         raise InputError(bad)
     if kind == "lucy":
-        return lucy_wfd_lammps(np.asarray(r2, float), h, dim)
+        return lucy_wfd_lammps(np.asarray(r2), h, dim)
     return quartic_wfd_rsq(r2, h, dim)
 
 

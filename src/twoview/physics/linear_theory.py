@@ -27,13 +27,13 @@ import numpy as np
 
 def rk4_amplification(z):
     """Classic RK4 amplification factor R(z) for y' = lambda y, z = lambda dt (complex ok)."""
-    z = np.asarray(z, complex)
+    z = np.asarray(z)
     return 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
 
 
 def normal_modes(stiffness: np.ndarray, masses: np.ndarray):
     """Frequencies (M,) and mass-weighted eigenvectors (N, M) of m x'' = -K x (K symmetric (N, N))."""
-    s = 1.0 / np.sqrt(np.asarray(masses, float))
+    s = 1.0 / np.sqrt(np.asarray(masses))
     w2, q = np.linalg.eigh(s[:, None] * stiffness * s[None, :])
     return np.sqrt(np.clip(w2, 0.0, None)), q
 
@@ -41,16 +41,16 @@ def normal_modes(stiffness: np.ndarray, masses: np.ndarray):
 def modal_energies(u, v, stiffness, masses):
     """Energy (M,) in each normal mode for displacements u (N,) and velocities v (N,)."""
     w, q = normal_modes(stiffness, masses)
-    sm = np.sqrt(np.asarray(masses, float))
-    a = q.T @ (sm * np.asarray(u, float))
-    b = q.T @ (sm * np.asarray(v, float))
+    sm = np.sqrt(np.asarray(masses))
+    a = q.T @ (sm * np.asarray(u))
+    b = q.T @ (sm * np.asarray(v))
     return 0.5 * (b**2 + (w * a) ** 2), w
 
 
 def rk4_energy_loss(y):
     """1 - |R(i y)|^2 = y^6/72 - y^8/576 (y = w dt): the energy a mode loses per RK4 step, relative, without the
     cancellation of computing |R|^2 first."""
-    y2 = np.asarray(y, float) ** 2
+    y2 = np.asarray(y) ** 2
     return y2 * y2 * y2 * (1.0 / 72.0 - y2 / 576.0)
 
 
@@ -61,7 +61,7 @@ def rk4_energy_change(u, v, stiffness, masses, dt: float, steps):
     expm1(n log1p(-c)), so that a change of 1e-11 keeps its digits."""
     e, w = modal_energies(u, v, stiffness, masses)
     c = rk4_energy_loss(w * dt)
-    steps = np.asarray(steps, float)
+    steps = np.asarray(steps)
     change = np.expm1(steps.reshape(1, -1) * np.log1p(-c)[:, None])
     return np.sum(e[:, None] * change, axis=0).reshape(steps.shape) / e.sum()
 
@@ -76,8 +76,8 @@ def verlet_shadow_energy(kinetic, potential, forces, masses, dt: float):
 
     ``forces`` (N, d) or (N,), ``masses`` (N,).
     """
-    f = np.asarray(forces, float).reshape(len(masses), -1)
-    return kinetic + potential - dt * dt / 8.0 * np.sum(f * f / np.asarray(masses, float)[:, None])
+    f = np.asarray(forces).reshape(len(masses), -1)
+    return kinetic + potential - dt * dt / 8.0 * np.sum(f * f / np.asarray(masses)[:, None])
 
 
 def rk4_stability_limit() -> float:

@@ -31,7 +31,7 @@ def lucy_fourier(k, h: float, nodes: int = 400) -> np.ndarray:
     z, wq = np.polynomial.legendre.leggauss(nodes)
     r = 0.5 * h * (z + 1.0)
     wr = 0.5 * h * wq * lucy_weight(r, h) * r
-    return 2.0 * np.pi * (j0(np.outer(np.atleast_1d(np.asarray(k, float)), r)) @ wr)
+    return 2.0 * np.pi * (j0(np.outer(np.atleast_1d(k), r)) @ wr)
 
 
 def _pe_function(rho: float, h: float, kmax_h: float = 120.0, nk: int = 6001):

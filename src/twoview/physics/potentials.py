@@ -36,7 +36,7 @@ class Lucy:
         return lucy_fscalar(r, self.h, self.dim)
 
     def force(self, r):
-        return self.fscalar(r) * np.asarray(r, float)
+        return self.fscalar(r) * np.asarray(r)
 
     def lepton(self) -> str:
         return lucy_lepton(self.h, self.dim)
@@ -60,17 +60,17 @@ class Poly8:
         return float(np.sqrt(2.0))
 
     def energy(self, r):
-        u = np.maximum(2.0 - np.asarray(r, float) ** 2, 0.0)
+        u = np.maximum(2.0 - np.asarray(r) ** 2, 0.0)
         u4 = u**4
         return u4 * u4 - 2.0 * u4
 
     def fscalar(self, r):
-        u = np.maximum(2.0 - np.asarray(r, float) ** 2, 0.0)
+        u = np.maximum(2.0 - np.asarray(r) ** 2, 0.0)
         u3 = u**3
         return 16.0 * u3 * u**4 - 16.0 * u3
 
     def force(self, r):
-        return self.fscalar(r) * np.asarray(r, float)
+        return self.fscalar(r) * np.asarray(r)
 
     def lepton(self) -> str:
         return "(2-r^2)^8-2*(2-r^2)^4"

@@ -16,13 +16,13 @@ from .kernels import kernel_self, kernel_w
 
 
 def density_function(r, h: float, mass: float) -> np.ndarray:
-    r = np.asarray(r, float)
+    r = np.asarray(r)
     return mass * kernel_w("lucy", r * r, h, 2)
 
 
 def embedding(rho_bar, h: float, mass: float) -> np.ndarray:
     w0 = kernel_self("lucy", h, 2)
-    return 0.5 * mass * (np.asarray(rho_bar, float) + mass * w0 - 1.0) ** 2
+    return 0.5 * mass * (np.asarray(rho_bar) + mass * w0 - 1.0) ** 2
 
 
 def setfl_text(h: float, mass: float, rho_max: float, nrho: int = 20001, nr: int = 6001, title: str = "") -> str:

@@ -48,7 +48,7 @@ def _modes(p: dict) -> dict:
 
 def displacements(p: dict) -> np.ndarray:
     """Initial displacements u_i (n,) of the scene's mode(s)."""
-    return physics.displacements(p["n"], p["mode"], p["amplitude"], p["spring"], p["mass"])
+    return physics.displacements(p["n"], p["mode"], p["amplitude"])
 
 
 class ChainBuilder(SceneBuilder):

@@ -233,3 +233,84 @@ def test_normal_modes_with_unequal_masses_and_the_shadow_energy():
     f1 = np.array([1.0, 2.0, 3.0])
     assert lt.verlet_shadow_energy(1.0, 0.0, f1, masses, 0.2) == pytest.approx(1 - 0.005 * (1 + 2 + 9 / 4), rel=1e-15)
     assert lt.rk4_stability_limit() == 2 * math.sqrt(2) and lt.verlet_stability_limit() == 2.0
+
+
+def test_default_dimension_is_two():
+    # Lucy's C_2 = 5/pi and the quartic's Q_2 = 5/pi when no dimension is given.
+    h = 1.5
+    assert kernels.lucy_constant(h) == 5 / math.pi / h**2
+    r = np.array([0.3])
+    assert kernels.lucy_weight(r, h)[0] == kernels.lucy_weight(r, h, 2)[0]
+    assert kernels.lucy_rsq(r * r, h)[1] == kernels.lucy_rsq(r * r, h, 2)[1]
+    assert kernels.quartic_weight_rsq(r * r, h)[0] == kernels.quartic_weight_rsq(r * r, h, 2)[0]
+    assert kernels.quartic_wfd_rsq(r * r, h)[0] == kernels.quartic_wfd_rsq(r * r, h, 2)[0]
+    assert kernels.lucy_lepton(h) == kernels.lucy_lepton(h, 2) != kernels.lucy_lepton(h, 3)
+    assert Lucy(h).evaluate_rsq(r * r)[0][0] == kernels.lucy_fscalar(r, h, 2)[0]
+    fs3, _ = Lucy(h, 3).evaluate_rsq(r * r)  # the potential passes its own dimension on
+    assert fs3[0] == pytest.approx(kernels.lucy_fscalar(r, h, 3)[0], rel=1e-15)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_lucy_wfd_uses_lammps_constant_and_order(dim):
+    # The smooth-particle force must round as LAMMPS's pair styles do: -K w^2 / h^6 (/ h in 3D), w = h - r,
+    # K = 60/pi (2D) or 315/(4 pi) (3D), evaluated as LAMMPS writes it (pair_sph_idealgas.cpp).
+    h = 2.5
+    r2 = np.array([0.0, 0.49, 2.25, 6.0, 6.25, 7.0])
+    w = np.clip(h - np.sqrt(r2), 0.0, None)
+    ihsq = 1.0 / (h * h)
+    want = -kernels.LUCY_WFD_LAMMPS[dim] * w * w * ihsq * ihsq * ihsq
+    if dim == 3:
+        want = want * (1.0 / h)
+    assert np.array_equal(kernels.lucy_wfd_lammps(r2, h, dim), want)
+
+
+def test_rpa_against_an_independent_quadrature():
+    # Phi/N = rho/2 - (1/2) int d^2k/(2 pi)^2 (rho/T) phi^2 / (1 + rho phi/T), phi(k) = 2 pi int w(r) J0(kr) r dr:
+    # here by adaptive quadrature in r and in k (the code uses Gauss-Legendre in r and the trapezoid rule in k).
+    from scipy.integrate import quad
+    from scipy.special import j0
+
+    from twoview.physics.lucy_fluid import expanded_rpa_partition, rpa_partition, rpa_potential_energy
+
+    h, rho, temp = 3.0, 1.0, 1.5
+
+    def phi_hat(k):
+        return 2 * np.pi * quad(lambda r: float(kernels.lucy_weight(r, h)) * j0(k * r) * r, 0, h, limit=200)[0]
+
+    g = rho / temp
+
+    def integrand(k):
+        p = phi_hat(k)
+        return g * p * p / (1 + g * p) * k / (2 * np.pi)
+
+    tail = quad(integrand, 0, 40.0 / h, limit=400)[0]  # phi^ decays as k^-5: beyond 40/h the rest is < 1e-9
+    assert rpa_potential_energy(rho, temp, h) == pytest.approx(rho / 2 - tail / 2, rel=1e-6)
+    # Weak coupling at T != 1: the correction tends to -(rho/2T) int w^2 d^2r.
+    i2 = quad(lambda r: float(kernels.lucy_weight(r, h)) ** 2 * 2 * np.pi * r, 0, h)[0]
+    assert rpa_potential_energy(1e-3, 2.5, h) - 5e-4 == pytest.approx(-1e-3 / 5.0 * i2, rel=2e-3)
+    # The partition solves T + Phi/N(T) = E/N; after the fourfold expansion the density is rho0/4.
+    part = rpa_partition(1.0, 2.0, h)
+    assert part["pe_per_particle"] == pytest.approx(rpa_potential_energy(1.0, part["ke_per_particle"], h), rel=1e-12)
+    assert expanded_rpa_partition(4.0, 2.0, h) == rpa_partition(1.0, 2.0, h)
+
+
+def test_edge_cases_of_the_smooth_particle_sums():
+    # A particle in no pair keeps its self term only, also when it is the last one.
+    i, j, w = np.array([0]), np.array([1]), np.array([0.5])
+    assert np.allclose(spam.density_sum(i, j, w, np.array([1.0, 1.0, 2.0]), 0.25), [0.75, 0.75, 0.5])
+    # The ideal gas is defined at e = 0 (no pressure), not below.
+    assert spam.pressure("ideal-gas", np.array([1.0]), np.array([0.0]), {})[0] == 0.0
+
+
+def test_setfl_header_lines():
+    text = spam_eam.setfl_text(2.0, 1.0, 4.0, nrho=3, nr=3)
+    lines = text.splitlines()
+    assert lines[:3] == ["# ", "# SPAM with P = rho^3 - rho^2 as EAM: F(rho) = m (rho + m w0 - 1)^2/2, f = m w",
+                         "# pair term zero"]
+    full = spam_eam.setfl_text(2.0, 1.0, 4.0).splitlines()
+    assert full[4] == f"20001 {4.0 / 20000!r} 6001 {2.0 / 6000!r} 2.0"  # the default grids of the facts file
+
+
+def test_verlet_bound_refuses_all_modes_by_name():
+    with pytest.raises(ValueError, match=r"^the \(w dt\)\^2/4 bound holds for a single mode only$"):
+        chain.verlet_max_rel_error(8, "all", 1.0, 1.0, 0.1, 10)

@@ -19,9 +19,10 @@ def harmonic_bond_energy(r, k: float, r0: float):
 
 def harmonic_bond_fscalar(r, k: float, r0: float):
     """``F/r`` for springs of length ``r``: the force on i from j is ``fscalar * (x_i - x_j)``."""
-    r = np.asarray(r)
-    rk = lammps_bond_coeff(k) * (r - r0)
-    return np.where(r > 0.0, -2.0 * rk / np.where(r > 0.0, r, 1.0), 0.0)
+    r = np.asarray(r, dtype=float)
+    out = np.zeros_like(r)
+    np.divide(-2.0 * (lammps_bond_coeff(k) * (r - r0)), r, out=out, where=r > 0.0)  # 0 at r = 0: no direction
+    return out
 
 
 def lammps_bond_coeff(k: float) -> float:

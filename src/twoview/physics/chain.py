@@ -33,12 +33,12 @@ def excited_modes(n: int, mode: str) -> list[int]:
 def displacements(n: int, mode: str, amplitude: float) -> np.ndarray:
     """Initial displacements u_i (n,) of the selected mode(s), largest |u_i| = amplitude.
 
-    The weights w_1/w_q of mode = "all" do not depend on k/m, which scales every frequency alike."""
-    w = frequencies(n, 1.0, 1.0)
+    Mode q enters with the weight w_1/w_q = sin(pi/n)/sin(pi q/n) (k/m cancels), so that every mode carries the
+    same energy scale."""
     i = np.arange(n)
     u = np.zeros(n)
     for q in excited_modes(n, mode):
-        u += (w[1] / w[q]) * np.cos(2.0 * np.pi * q * i / n)
+        u += (np.sin(np.pi / n) / np.sin(np.pi * q / n)) * np.cos(2.0 * np.pi * q * i / n)
     return amplitude * u / np.max(np.abs(u))
 
 

@@ -44,22 +44,28 @@ def lucy_constant(h: float, dim: int = 2) -> float:
     return LUCY_NORMALISATION[dim] / h**dim
 
 
+def _inside(r, h: float):
+    """(s = r/h, t = max(1 - s, 0)): t vanishes at and beyond h."""
+    s = np.asarray(r) / h
+    return s, np.maximum(1.0 - s, 0.0)
+
+
 def lucy_weight(r, h: float, dim: int = 2):
     """w(r) for r >= 0 (array), zero beyond h."""
-    s = np.asarray(r) / h
-    return np.where(s < 1.0, lucy_constant(h, dim) * (1.0 + 3.0 * s) * (1.0 - s) ** 3, 0.0)
+    s, t = _inside(r, h)
+    return lucy_constant(h, dim) * (1.0 + 3.0 * s) * t**3
 
 
 def lucy_dwdr(r, h: float, dim: int = 2):
     """dw/dr = -12 C_d/h^(d+1) (r/h)(1 - r/h)^2, zero beyond h."""
-    s = np.asarray(r) / h
-    return np.where(s < 1.0, -12.0 * lucy_constant(h, dim) / h * s * (1.0 - s) ** 2, 0.0)
+    s, t = _inside(r, h)
+    return -12.0 * lucy_constant(h, dim) / h * s * t**2
 
 
 def lucy_fscalar(r, h: float, dim: int = 2):
     """-(1/r) dw/dr = 12 C_d/h^(d+2) (1 - r/h)^2 for r < h, else 0."""
-    s = np.asarray(r) / h
-    return np.where(s < 1.0, 12.0 * lucy_constant(h, dim) / (h * h) * (1.0 - s) ** 2, 0.0)
+    _, t = _inside(r, h)
+    return 12.0 * lucy_constant(h, dim) / (h * h) * t**2
 
 
 def lucy_rsq(r2: np.ndarray, h: float, dim: int = 2) -> tuple[np.ndarray, float]:
@@ -146,4 +152,4 @@ def kernel_wfd(kind: str, r2, h: float, dim: int) -> np.ndarray:
 
 def kernel_self(kind: str, h: float, dim: int) -> float:
     """w(0), the self term of a density sum."""
-    return float(kernel_w(kind, np.zeros(1), h, dim)[0])
+    return float(kernel_w(kind, np.array([0.0]), h, dim)[0])

@@ -62,8 +62,8 @@ def rk4_energy_change(u, v, stiffness, masses, dt: float, steps):
     e, w = modal_energies(u, v, stiffness, masses)
     c = rk4_energy_loss(w * dt)
     steps = np.asarray(steps)
-    change = np.expm1(steps.reshape(1, -1) * np.log1p(-c)[:, None])
-    return np.sum(e[:, None] * change, axis=0).reshape(steps.shape) / e.sum()
+    change = np.expm1(np.multiply.outer(np.log1p(-c), steps))  # (modes, *steps.shape)
+    return np.tensordot(e, change, axes=1) / e.sum()
 
 
 def rk4_energy_ratio(u, v, stiffness, masses, dt: float, steps):

@@ -314,3 +314,9 @@ def test_setfl_header_lines():
 def test_verlet_bound_refuses_all_modes_by_name():
     with pytest.raises(ValueError, match=r"^the \(w dt\)\^2/4 bound holds for a single mode only$"):
         chain.verlet_max_rel_error(8, "all", 1.0, 1.0, 0.1, 10)
+
+
+def test_bond_force_of_integer_lengths():
+    # Lengths may come as integers (a table's grid): F/r = -k (r - r0)/r all the same, as floats.
+    f = bonds.harmonic_bond_fscalar(np.array([0, 1, 2]), 2.5, 1.5)
+    assert f.dtype == np.float64 and np.allclose(f, [0.0, 1.25, -0.625], rtol=1e-15, atol=0)

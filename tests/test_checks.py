@@ -27,6 +27,7 @@ from twoview.checks.schema import CheckSpec, load_case
 from twoview.errors import InputError
 from twoview.physics import lucy_fluid, theory
 from twoview.scenes import load_scene
+from twoview.trajio import write_frame
 
 VALIDATION_DIR = Path(__file__).resolve().parents[1] / "validation"
 INF, NAN = math.inf, math.nan
@@ -951,3 +952,349 @@ def test_evaluate_checks_in_case_order_and_stores_them():
     assert [c.passed for c in checks] == [True, False, False]
     assert ctx.checks is checks
     assert evaluate_mod.MEASUREMENTS is measures.MEASUREMENTS
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 4. exact messages and defaults (kinds, schema, evaluate)
+# ---------------------------------------------------------------------------------------------------------------
+
+def test_unknown_kind_message_lists_the_kinds():
+    # the message names the kind and every accepted one, comma-separated, in KINDS order
+    text = "unknown comparison kind 'within'; accepted: absolute, relative, upper, lower, range"
+    with pytest.raises(ValueError) as err:
+        limits("within", 1.0, 0.1, 0.0)
+    assert str(err.value) == text  # limits refuses it ...
+    with pytest.raises(ValueError) as err:
+        Check("c", 1.0, 1.0, 0.1, "s", kind="within")
+    assert str(err.value) == text  # ... and so does a Check, with the same words
+
+
+def test_passes_defaults_to_no_tolerance_and_no_allowance():
+    # passes(kind, value, expected) alone is |v - e| <= 0: only the expected value itself passes
+    assert passes("absolute", 1.0, 1.0)  # |1 - 1| <= 0
+    assert not passes("absolute", 1.5, 1.0)  # |0.5| > 0 (a default tolerance of 1 would accept it)
+    assert not passes("upper", above(1.0), 1.0)  # v <= 1 + 0 + 0: the next float above 1 fails
+    assert passes("absolute", 1.5, 1.0, allowance=0.5)  # the allowance alone widens it to |v - 1| <= 0.5
+
+
+SCHEMA_MESSAGES = {
+    # (case text, the exact InputError message, written out from schema.py's format strings)
+    "check not a table": (case_text(checks="\n[checks]\nc = 3\n"), "case.toml [checks.c] must be a table"),
+    "args not a table": (case_text(checks=check_table(args="3")), "case.toml [checks.c]: args must be a table, got 3"),
+    "compare not a string": (case_text(checks=check_table(compare="3")),
+                             "case.toml [checks.c]: compare must be a string, got 3"),
+    "compare unknown": (case_text(checks=check_table(compare='"within"')),
+                        "case.toml [checks.c]: compare must be one of absolute, relative, upper, lower, range, "
+                        "got 'within'"),
+    "theory not a string": (case_text(checks=check_table(theory="3")),
+                            "case.toml [checks.c]: theory must be a string, got 3"),
+    "tolerance not a number": (case_text(checks=check_table(tolerance='"x"')),
+                               "case.toml [checks.c]: tolerance must be a number, got 'x'"),
+    "absolute without a tolerance": (case_text(checks=check_table(tolerance=None)),
+                                     "case.toml [checks.c]: an absolute comparison needs a tolerance or an allowance"),
+    "relative without a tolerance": (case_text(checks=check_table(tolerance=None, compare='"relative"')),
+                                     "case.toml [checks.c]: a relative comparison needs a tolerance or an allowance"),
+    "allowance not a table": (case_text(checks=check_table(allowance="3")),
+                              "case.toml [checks.c]: allowance must be a table, got 3"),
+    "label not a string": (case_text(checks=check_table(label="3")),
+                           "case.toml [checks.c]: label must be a string, got 3"),
+    "runs not a list": (case_text(checks=check_table(runs='"sweep"')),
+                        "case.toml [checks.c]: runs must be a list, got 'sweep'"),
+    "engine unknown": (case_text(runs=BASE_RUNS + run_table(engine='"gromacs"')),
+                       "case.toml [runs.x]: engine must be one of reference, lammps, got 'gromacs'"),
+    "dt repeated": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', dt="[0.01, 0.01]")),
+                    "case.toml [runs.x]: the dt values [0.01, 0.01] repeat (as the run names write them, {:g})"),
+    "dt_factor not a number": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', dt_factor='"x"')),
+                               "case.toml [runs.x]: dt_factor must be a number, got 'x'"),
+    "dt_factor zero": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', dt_factor="0")),
+                       "case.toml [runs.x]: dt_factor must be positive, got 0.0"),
+    "dt_factor negative": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', dt_factor="-0.5")),
+                           "case.toml [runs.x]: dt_factor must be positive, got -0.5"),
+    "ranks not an integer": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', ranks='"x"')),
+                             "case.toml [runs.x]: ranks must be an integer, got 'x'"),
+    "ranks zero": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', ranks="0")),
+                   "case.toml [runs.x]: ranks must be at least 1, got 0"),
+    "inherit not a list": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', inherit="3")),
+                           "case.toml [runs.x]: inherit must be a list, got 3"),
+    "run set not a list": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', set="3")),
+                           "case.toml [runs.x]: set must be a list, got 3"),
+    "run scene not a string": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', scene="3")),
+                               "case.toml [runs.x]: scene must be a string, got 3"),
+    "scene not a string": (case_text(top="scene = 3\n"), "case.toml: scene must be a string, got 3"),
+    "quick not a table": (case_text(top='scene = "chain"\nquick = 3\n'), "case.toml: quick must be a table, got 3"),
+    "quick with an unknown key": (case_text(top='scene = "chain"\n[quick]\nsets = ["n=4"]\n'),
+                                  "unknown key 'sets' for case.toml [quick] (did you mean 'set'?); accepted: set"),
+    "quick set not a list": (case_text(top='scene = "chain"\n[quick]\nset = 3\n'),
+                             "case.toml [quick]: set must be a list, got 3"),
+    "runs not a table": (case_text(top='scene = "chain"\nruns = 3\n', runs=""),
+                         "case.toml: runs must be a table, got 3"),
+    "checks not a table": (case_text(top='scene = "chain"\nchecks = 3\n', checks=""),
+                           "case.toml: checks must be a table, got 3"),
+    "set not a list": (case_text(top='scene = "chain"\nset = 3\n'), "case.toml: set must be a list, got 3"),
+}
+
+
+@pytest.mark.parametrize("text, message", list(SCHEMA_MESSAGES.values()), ids=list(SCHEMA_MESSAGES))
+def test_load_case_refusal_messages_exactly(tmp_path, text, message):
+    # the whole message: where (file and table), which key, what it must be, and what it got
+    assert refused(tmp_path, text) == message
+
+
+def test_range_with_equal_bounds_loads(tmp_path):
+    # "lo <= hi": a range of one point is allowed (e.g. an exact count)
+    (c,) = load_text(tmp_path, case_text(checks=check_table(compare='"range"', expected="[1.5, 1.5]",
+                                                            tolerance=None))).checks
+    assert c.expected == [1.5, 1.5]  # loaded, not refused as lo > hi
+
+
+def test_single_run_spec_is_named_by_its_table_and_a_case_without_quick_has_none(tmp_path):
+    case = load_text(tmp_path, case_text())
+    # a run table without a dt list is one run named by the table
+    assert case.runs["one"].name == "one" and case.runs["two"].name == "two"
+    assert case.quick is None  # no [quick] table: None, not an empty tuple or string
+
+
+def test_allowance_term_missing_message_lists_what_the_item_provides():
+    r = make_run("a", dt=0.5, steps=4, n=2, rho0=1.0)
+    with pytest.raises(InputError) as err:
+        evaluate_check(spec("energy", ["a"], allowance={"sigma": 3.0}, args={"key": "final"}), context([r]))
+    # the item's context is run_context: rho0, dt, steps, time, n_particles, listed sorted and comma-separated
+    assert str(err.value) == ("check chk: allowance term 'sigma' is not provided by measurement energy; it provides "
+                              "dt, n_particles, rho0, steps, time")
+
+
+def test_a_not_applicable_theory_skips_its_item_only():
+    # two runs of one check: mode "all" has no single-mode bound, mode "2" has; the first item's skip must not
+    # drop the second
+    a, b = chain_run("all"), chain_run("2")
+    b = Run("b", "b", b.scene, b.dir, b.summary)
+    checks, skipped = evaluate_check(spec("energy", ["a", "b"], expected=None, theory="chain_verlet_max_rel_error",
+                                          args={"key": "max_abs_rel_error"}), context([a, b]))
+    assert [c.name for c in checks] == ["chk[b]"]  # b, after the skipped a, is still measured
+    assert skipped == ["chk[a]: not applicable (the (w dt)^2/4 bound holds for a chain started in a single mode)"]
+
+
+def test_evaluate_checks_collects_the_notes_of_every_check(monkeypatch):
+    def na(ctx, runs, why="x"):
+        raise NotApplicable(why)
+
+    monkeypatch.setitem(measures.MEASUREMENTS, "test.na2", Measurement("test.na2", na, {"why": (str, "x")}, "any", ""))
+    ctx = context([make_run("a")])
+    checks, skipped = evaluate_checks([spec("test.na2", ["a"], name="one", args={"why": "first"}),
+                                       spec("test.na2", ["a"], name="two", args={"why": "second"})], ctx)
+    # the notes of both checks, in case order
+    assert checks == [] and skipped == ["one: not applicable (first)", "two: not applicable (second)"]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 5. measures.py: registration, the context, run_context, cached readers
+# ---------------------------------------------------------------------------------------------------------------
+
+def test_measurement_decorator_registers_and_refuses_a_second_registration(monkeypatch):
+    registry = {}
+    monkeypatch.setattr(measures, "MEASUREMENTS", registry)  # a throw-away table for this test
+
+    def f(ctx, runs, key, scale=2.0):
+        return []
+
+    def g(ctx, runs):
+        return []
+
+    # the decorator returns the function itself and records name, function, args, runs (default "any") and doc
+    assert measures.measurement("test.f", "doc of f", key=(str, ...), scale=(float, 2.0))(f) is f
+    assert registry == {"test.f": Measurement("test.f", f, {"key": (str, ...), "scale": (float, 2.0)}, "any",
+                                              "doc of f")}
+    assert measures.measurement("test.g", "doc of g", runs="two")(g) is g
+    assert registry["test.g"] == Measurement("test.g", g, {}, "two", "doc of g")  # runs given: "two", no args
+    with pytest.raises(ValueError) as err:
+        measures.measurement("test.f", "again")(g)
+    assert str(err.value) == "measurement 'test.f' is registered twice"  # a name is registered once
+    assert registry["test.f"].function is f  # the first registration stays
+
+
+def test_run_context_is_parameters_dt_steps_time_and_particle_count():
+    r = make_run("a", dt=0.25, steps=8, n=3, rho0=2.0, h=1.5)
+    # fake_scene's time is dt * steps = 2
+    assert measures.run_context(r) == {"rho0": 2.0, "h": 1.5, "dt": 0.25, "steps": 8, "time": 2.0, "n_particles": 3}
+
+
+def test_energy_key_and_two_run_messages():
+    with pytest.raises(InputError) as err:
+        measures._energy(make_run("a"), "finale")
+    # the unknown key and every accepted one, in ENERGY_KEYS order
+    assert str(err.value) == ("energy key 'finale' is not one of initial, final, final_rel_error, max_abs_rel_error, "
+                              "initial_per_particle")
+    with pytest.raises(InputError) as err:
+        measures._two([make_run("a")])
+    assert str(err.value) == "this measurement compares exactly two runs; got 1"  # says how many it got
+
+
+def test_context_starts_with_no_checks_and_a_figures_folder(tmp_path):
+    ctx = Context({}, {}, tmp_path)
+    # no check evaluated yet (an empty list, which evaluate_checks replaces); figures go to <stage>/figures
+    assert ctx.checks == [] and ctx.figures_dir == tmp_path / "figures" and ctx.case is None
+
+
+def test_select_keeps_runs_named_before_a_group_and_group_is_select_of_one():
+    runs, groups = sweep([(0.5, 1.0, 1), (0.25, 2.0, 1)])
+    a = make_run("a")
+    ctx = context([a, *runs], groups)
+    # names in the order given; a group contributes its members in sweep order after what came before
+    assert ctx.select(["a", "s"]) == [a, *runs]
+    assert ctx.select(["s", "a"]) == [*runs, a]
+    assert ctx.group("s") == runs  # a group alone: its members
+    with pytest.raises(InputError) as err:
+        ctx.group("zz")
+    # groups first, then runs, as the case holds them
+    assert str(err.value) == "no run or run group 'zz'; the case has: s, a, s, dt=0.5, s, dt=0.25"
+
+
+def test_check_runs_are_the_runs_of_the_named_check():
+    a, b = make_run("a"), make_run("b")
+    ctx = Context({"a": a, "b": b}, {}, Path("."),
+                  case=SimpleNamespace(checks=[spec("energy", ["a"], name="first"), spec("ratio", ["b", "a"],
+                                                                                          name="second")]))
+    assert ctx.check_runs("first") == [a]  # the runs of the check of that name, not of another
+    assert ctx.check_runs("second") == [b, a]  # the second check's runs, in its order
+    with pytest.raises(InputError) as err:
+        ctx.check_runs("third")
+    assert str(err.value) == "the case has no check 'third'"  # an unknown check is an input error naming it
+
+
+def test_thermo_and_partition_are_read_once_per_run(tmp_path, monkeypatch):
+    a = thermo_run(tmp_path, "a", [1.0, 1.0, 1.0, 1.0, 3.0], [0.0] * 5, n=2)
+    b = thermo_run(tmp_path, "b", [2.0] * 5, [0.0] * 5, n=2)
+    ctx = context([a, b], stage=tmp_path)
+    reads = []
+    real = measures.read_thermo
+    monkeypatch.setattr(measures, "read_thermo", lambda d: reads.append(Path(d).name) or real(d))
+    ta = ctx.thermo(a)
+    # thermo.csv columns as written by thermo_run: K = (K/N) n
+    assert ta["ke"].tolist() == [2.0, 2.0, 2.0, 2.0, 6.0]
+    assert ctx.thermo(a) is ta and ctx.thermo(b)["ke"].tolist() == [4.0] * 5  # a cached, b its own file
+    assert reads == ["a", "b"]  # one read per run
+    pa = measures.partition(ctx, a)
+    # plateau over t >= 3: K/N 1, 3 -> mean 2; b: K/N 2
+    assert pa["plateau"]["ke_per_particle"]["mean"] == 2.0
+    # cached per run: a's again, and b's (K/N 2 throughout) a partition of its own
+    assert measures.partition(ctx, a) is pa and measures.partition(ctx, b)["plateau"]["ke_per_particle"]["mean"] == 2.0
+    assert measures.partition(ctx, b) is not pa
+    assert reads == ["a", "b"]  # the partition reuses the cached thermo
+
+
+# --- Context.compare over two tiny run directories -------------------------------------------------------------
+
+def compare_run(tmp_path, name, scene_name, x, dt=0.5, n_frames=2):
+    """A run directory with summary.json, thermo.csv and traj.dump: two particles in a 10 x 10 periodic box, frames
+    at steps 0 and 1 with positions ``x`` (2, 2) and zero velocities, energy 1 per row."""
+    folder = tmp_path / name
+    folder.mkdir()
+    summary = {"scene": scene_name, "n_particles": 2, "dt": dt, "engine": "reference", "integrator": "verlet",
+               "steps": n_frames - 1, "status": "ok", "energy": {"scale": 1.0}}
+    (folder / "summary.json").write_text(json.dumps(summary))
+    rows = ["step,time,ke,pe,etotal"] + [f"{s},{s * dt!r},0.5,0.5,1.0" for s in range(n_frames)]
+    (folder / "thermo.csv").write_text("\n".join(rows) + "\n")
+    with (folder / "traj.dump").open("w") as fh:
+        for s in range(n_frames):
+            write_frame(fh, s, (0.0, 0.0, -5.0), (10.0, 10.0, 5.0), (True, True, True), [1, 2], [1, 1],
+                        np.asarray(x, float), np.zeros((2, 2)))
+    return make_run(name, summary, dir=folder)
+
+
+def test_compare_is_cached_per_pair_and_same_scene_flag(tmp_path, monkeypatch):
+    base = [[1.0, 1.0], [5.0, 5.0]]
+    a = compare_run(tmp_path, "a", "chain", base)
+    b = compare_run(tmp_path, "b", "chain", [[1.0, 1.0], [5.0, 5.25]])   # particle 2 moved by 0.25
+    c = compare_run(tmp_path, "c", "chain", [[1.0, 1.0], [5.0, 5.5]])    # by 0.5
+    d = compare_run(tmp_path, "d", "other", [[9.5, 1.0], [5.0, 5.0]])   # particle 1 by 1.5 through the boundary
+    ctx = context([a, b, c, d], stage=tmp_path)
+    calls = []
+    real = measures.compare_runs
+    monkeypatch.setattr(measures, "compare_runs", lambda da, db, same: calls.append((Path(da).name, Path(db).name,
+                                                                                     same)) or real(da, db, same))
+    rec_ab, _ = ctx.compare(a, b)
+    # the largest |dx| is particle 2's 0.25, over both frames (steps 0 and 1 at the same dt)
+    assert rec_ab["max_position_difference"] == 0.25 and rec_ab["n_frames_compared"] == 2
+    assert ctx.compare(a, b) is ctx.compare(a, b)  # cached: one comparison of the pair
+    assert ctx.compare(a, c)[0]["max_position_difference"] == 0.5  # another pair is compared anew
+    # default same_scene=True: runs of two scenes are refused
+    with pytest.raises(InputError, match="different scenes"):
+        ctx.compare(a, d)
+    # with same_scene=False they are compared; |9.5 - 1| = 8.5 in a box of 10 is 1.5 by minimum image
+    assert ctx.compare(a, d, same_scene=False)[0]["max_position_difference"] == 1.5
+    # one comparison per (pair, same_scene), the flag passed on as given
+    assert calls == [("a", "b", True), ("a", "c", True), ("a", "d", True), ("a", "d", False)]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# 6. physics/theory.py: each entry adapts the context to a physics function
+# ---------------------------------------------------------------------------------------------------------------
+
+def test_chain_rk4_theory_is_the_amplification_factor_of_the_single_mode():
+    # n = 4, mode 2: w = 2 sqrt(k/m) |sin(pi/2)| = 2 sqrt(2/0.5) = 4; w dt = 1/2.  Started in that mode alone, the
+    # energy is multiplied by |R(i z)|^2 = 1 - z^6/72 + z^8/576 per step (R the RK4 polynomial), so after 8 steps
+    # (E_n - E_0)/E_0 = (1 - z^6/72 + z^8/576)^8 - 1, whatever the amplitude
+    z = 0.5
+    expected = (1 - z**6 / 72 + z**8 / 576) ** 8 - 1
+    ctx = {"n": 4, "mode": "2", "amplitude": 0.3, "spring": 2.0, "mass": 0.5, "dt": 0.125, "steps": 8}
+    value, allowance = theory.evaluate("chain_rk4_final_rel_error", ctx)
+    assert value == pytest.approx(expected, rel=1e-9) and value < 0  # RK4 loses energy
+    assert allowance == 0.0  # no allowance of its own
+    assert theory._chain_rk4(ctx) == pytest.approx(expected, rel=1e-9)  # the entry's function itself
+
+
+def test_chain_rk4_theory_names_a_missing_input():
+    ctx = {"n": 4, "mode": "2", "spring": 2.0, "mass": 0.5, "dt": 0.125, "steps": 8}
+    with pytest.raises(ValueError) as err:
+        theory.evaluate("chain_rk4_final_rel_error", ctx)
+    # the exact message: the theory, the missing key, and what the item provides (sorted, comma-separated)
+    assert str(err.value) == ("theory chain_rk4_final_rel_error needs 'amplitude', which the measured item does not "
+                              "provide (it provides dt, mass, mode, n, spring, steps)")
+
+
+def test_chain_verlet_theory_message_for_all_modes():
+    with pytest.raises(NotApplicable) as err:
+        theory._chain_verlet({"n": 4, "mode": "all", "spring": 1.0, "mass": 1.0, "dt": 0.1, "steps": 10})
+    # the note a skipped check carries says why the bound does not apply
+    assert str(err.value) == "the (w dt)^2/4 bound holds for a chain started in a single mode"
+
+
+def test_rpa_factory_reads_rho0_energy_and_h_and_picks_its_entry(monkeypatch):
+    calls = []
+
+    def recorder(rho0, energy_per_particle, h):
+        calls.append((rho0, energy_per_particle, h))
+        return {"ke_per_particle": 1.25, "pe_per_particle": 0.75}
+
+    monkeypatch.setattr(lucy_fluid, "expanded_rpa_partition", recorder)
+    ke, pe = theory._rpa("ke_per_particle"), theory._rpa("pe_per_particle")
+    ctx = {"rho0": 4.0, "energy_per_particle": 2.0, "h": 3.0, "dt": 0.05}
+    # each function returns its own entry of the partition at the context's rho0, E/N and h
+    assert (ke(ctx), pe(ctx)) == (1.25, 0.75)
+    assert calls == [(4.0, 2.0, 3.0)] * 2  # rho0, E/N, h in that order, once per call
+
+
+def test_hydrostatic_height_theory_passes_mass_per_width_and_g(monkeypatch):
+    from twoview.physics import column
+
+    calls = []
+
+    def recorder(mass_per_width, g):
+        calls.append((mass_per_width, g))
+        return {"height": 7.5, "bottom_density": 1.2, "bottom_pressure": 3.0, "uncompressed_height": 7.0}
+
+    monkeypatch.setattr(column, "hydrostatic_height", recorder)
+    # n / width = 48 / 16 = 3 particles per unit width; the theory returns the height entry
+    assert theory.evaluate("hydrostatic_height", {"n": 48, "width": 16.0, "g": 0.5}) == (7.5, 0.0)
+    assert calls == [(3.0, 0.5)]  # mass per width n/width (unit masses), then g
+
+
+def test_hydrostatic_height_of_a_light_column_is_its_uncompressed_height():
+    from twoview.physics import column
+
+    # a column of 2 particles per unit width in a weak field g = 1e-4 has bottom pressure M g = 2e-4, far below
+    # the lattice's stiffness rho c^2 ~ 1.15 * 81: it is compressed by a relative ~1e-6, so its height is M / rho_s
+    # with rho_s = 2/sqrt(3) the stress-free density of the module docstring
+    height = theory._hydrostatic_height({"n": 8, "width": 4.0, "g": 1e-4})
+    assert height == pytest.approx(2.0 / (2.0 / math.sqrt(3.0)), rel=1e-5)
+    assert column.RHO_STRESS_FREE == 2.0 / math.sqrt(3.0)  # the density used above is the module's

@@ -58,3 +58,158 @@ def test_progress_prints_the_final_line_to_a_log():
     quiet = io.StringIO()
     Progress("x", 10, enabled=False, stream=quiet).update(10)
     assert quiet.getvalue() == ""
+
+
+# --- first_bad_row: which row sets E0 and the scale ----------------------------------------------------------------
+
+# E = K + Phi = 2, 4, 8 with K0 = 3, Phi0 = -1: E0 = 2 and the scale max(|E0|, |K0| + |Phi0|) = max(2, 4) = 4.
+# Row 1 changes E by 2 (half the scale, fine); row 2 by 6 = 1.5 scales (beyond the bound 1).
+RISING = {"step": np.array([0, 10, 20]), "time": np.array([0.0, 1.0, 2.0]), "ke": np.array([3.0, 1.0, 2.0]),
+          "pe": np.array([-1.0, 3.0, 6.0]), "etotal": np.array([2.0, 4.0, 8.0])}
+
+
+def test_first_bad_row_measures_from_the_first_row_and_its_scale():
+    # the exact message of check_energy for step 20: jump 6/4 = 1.5, bound 1, dt 0.25.  A reading that took E0,
+    # K0 or Phi0 from row 1 gives jump 4/4 = 1 (E0 = 4: at the bound, accepted), 6/2 = 3 (scale 1 + 1 from K1)
+    # or 6/6 = 1 (scale 3 + 3 from Phi1: accepted): each differs from this line
+    assert first_bad_row(RISING, 0.25) == ("the total energy changed by 1.5 of its scale by step 20 (bound 1): "
+                                           "the integration is unstable; try a smaller dt (now 0.25)")
+
+
+def test_first_bad_row_of_a_single_row_run_still_checks_that_row():
+    # one row is a run: if its energy is not finite that is reported, the exact text of check_energy at step 0
+    one = {"step": np.array([0]), "time": np.array([0.0]), "ke": np.array([1.0]), "pe": np.array([np.inf]),
+           "etotal": np.array([np.inf])}
+    assert first_bad_row(one, 0.5) == ("the total energy became non-finite at step 0: the integration is unstable; "
+                                       "try a smaller dt (now 0.5)")
+    # and a run without rows has nothing to report
+    assert first_bad_row({k: v[:0] for k, v in RISING.items()}, 0.5) is None
+
+
+# --- Progress: the line format, a terminal, and the tenths of a long run --------------------------------------------
+
+class FakeClock:
+    """A stand-in for the time module: perf_counter returns ``now``, which the test sets."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        return self.now
+
+
+class Terminal(io.StringIO):
+    """A stream that says it is a terminal; counts flushes."""
+
+    def __init__(self):
+        super().__init__()
+        self.flushes = 0
+
+    def isatty(self):
+        return True
+
+    def flush(self):
+        self.flushes += 1
+        super().flush()
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    import twoview.monitor as monitor
+
+    fake = FakeClock()
+    monkeypatch.setattr(monitor, "time", fake)
+    return fake
+
+
+def test_progress_on_a_terminal_redraws_at_most_every_fifth_of_a_second(clock):
+    out = Terminal()
+    bar = Progress("bar", 10, stream=out)  # started at t = 0
+    assert bar.tty  # isatty() says True: the terminal path
+    expected = []
+    # (time, step, drawn?): the first update always draws; later ones once 0.2 s (inclusive) have passed since
+    # the last drawing, and the last step always.  Times are exact in binary where the 0.2 boundary is probed.
+    for t, step, drawn in [(0.0, 0, True), (0.1, 1, False), (0.2, 2, True), (0.7, 3, True), (0.75, 4, False),
+                           (0.8, 10, True)]:
+        clock.now = t
+        bar.update(step)
+        if drawn:
+            # "\r" returns to the start of the line; the format of the class docstring: label, two spaces,
+            # "step i/total", the percentage in 3 columns, two spaces, the elapsed seconds to 0.1
+            expected.append(f"\rbar  step {step}/10 ({10 * step:3d}%)  {t:.1f} s")
+        assert out.getvalue() == "".join(expected), (t, step)  # drawn exactly when due, nothing else
+    assert out.flushes == len(expected)  # each drawing is flushed at once
+    bar.done()
+    # done ends the redrawn line with one newline
+    assert out.getvalue() == "".join(expected) + "\n"
+    assert out.getvalue().endswith("\rbar  step 10/10 (100%)  0.8 s\n")  # the last drawing, written out once
+
+
+def test_progress_to_a_log_prints_tenths_of_a_long_run_and_the_final_line(clock):
+    out = io.StringIO()  # not a terminal
+    bar = Progress("run", 100, stream=out)
+    printed = []
+    # a tenth is printed when the run has taken more than 2 s (exclusive) and the tenth int(10 step/total) is
+    # higher than the last one printed; the final step is always printed
+    for t, step, shown in [(0.0, 0, False),    # tenth 0, but only 0 s in
+                           (1.0, 10, False),   # tenth 1, 1 s
+                           (2.0, 15, False),   # tenth 1, exactly 2 s: not more than 2
+                           (2.5, 20, True),    # tenth 2, 2.5 s: printed
+                           (3.0, 25, False),   # still tenth 2: already printed
+                           (3.5, 90, True),    # tenth 9
+                           (3.75, 91, False),  # int(9.1) = 9 again (int(11 * 0.91) would be 10)
+                           (4.0, 100, True)]:  # the end
+        clock.now = t
+        bar.update(step)
+        if shown:
+            printed.append(f"run  step {step}/100 ({step:3d}%)  {t:.1f} s\n")
+        assert out.getvalue() == "".join(printed), (t, step)  # printed exactly when due, nothing else
+    assert printed[0] == "run  step 20/100 ( 20%)  2.5 s\n"  # the format written out once
+    bar.done()
+    assert out.getvalue() == "".join(printed)  # done adds nothing to a log
+
+
+def test_progress_clamps_the_fraction_and_the_total(clock):
+    out = io.StringIO()
+    # a step past the total (a run extended beyond its plan) reads 100%, not 150%
+    Progress("x", 100, stream=out).update(150)
+    # the final line (step >= total) at 0 s
+    assert out.getvalue() == "x  step 150/100 (100%)  0.0 s\n"
+    # a total below one is taken as one: step 1 of 1 is the end of the run
+    for total in (0, 1):
+        out = io.StringIO()
+        Progress("y", total, stream=out).update(1)
+        # total 1: the final line, 100%
+        assert out.getvalue() == "y  step 1/1 (100%)  0.0 s\n"
+
+
+def test_progress_done_writes_only_to_an_enabled_terminal(clock):
+    term = Terminal()
+    bar = Progress("off", 10, enabled=False, stream=term)
+    bar.update(10)
+    bar.done()
+    assert term.getvalue() == ""  # disabled: silent on a terminal too
+    log = io.StringIO()
+    bar = Progress("log", 10, stream=log)
+    bar.update(10)
+    bar.done()
+    assert log.getvalue() == "log  step 10/10 (100%)  0.0 s\n"  # the final line, and no extra newline
+
+
+def test_progress_treats_a_stream_without_isatty_as_a_log(clock):
+    class Sink:
+        def __init__(self):
+            self.text = ""
+
+        def write(self, s):
+            self.text += s
+
+        def flush(self):
+            pass
+
+    sink = Sink()
+    bar = Progress("s", 4, stream=sink)
+    assert bar.tty is False  # no isatty method: not a terminal
+    bar.update(1)  # a log prints nothing early in a short run
+    bar.update(4)
+    assert sink.text == "s  step 4/4 (100%)  0.0 s\n"  # only the final line

@@ -22,8 +22,7 @@ class Progress:
         self.stream = stream or sys.stderr
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.t0 = time.perf_counter()
-        self.last_print = -1.0
-        self.last_decile = -1
+        self.last_print = self.last_decile = -math.inf  # nothing printed yet
 
     def update(self, step: int) -> None:
         if not self.enabled:

@@ -107,17 +107,19 @@ class Context:
         return self.select(spec.runs)
 
     def memo(self, key, compute: Callable):
-        """``compute()`` once per key (e.g. a comparison several checks and figures share)."""
+        """``compute()`` once per key (e.g. a comparison several checks and figures share).
+
+        thermo, compare and :func:`partition` key their entries by the function they compute and the runs' names."""
         if key not in self._cache:
             self._cache[key] = compute()
         return self._cache[key]
 
     def compare(self, a: Run, b: Run, same_scene: bool = True):
         """(record, series) of :func:`twoview.compare.compare_runs`, cached."""
-        return self.memo(("compare", a.name, b.name, same_scene), lambda: compare_runs(a.dir, b.dir, same_scene))
+        return self.memo((compare_runs, a.name, b.name, same_scene), lambda: compare_runs(a.dir, b.dir, same_scene))
 
     def thermo(self, run: Run) -> dict:
-        return self.memo(("thermo", run.name), lambda: read_thermo(run.dir))
+        return self.memo((read_thermo, run.name), lambda: read_thermo(run.dir))
 
 
 def run_context(run: Run) -> dict:
@@ -250,7 +252,8 @@ PLATEAU_KEYS = ("ke_per_particle", "pe_per_particle", "e_per_particle")
 
 def partition(ctx, run: Run) -> dict:
     """The energy partition of a run (cached)."""
-    return ctx.memo(("partition", run.name), lambda: partition_from_thermo(ctx.thermo(run), run.summary["n_particles"]))
+    return ctx.memo((partition_from_thermo, run.name),
+                    lambda: partition_from_thermo(ctx.thermo(run), run.summary["n_particles"]))
 
 
 @measurement("plateau", "mean over the last quarter of the run of K/N, Phi/N or E/N, per run; context sigma: its "

@@ -99,7 +99,7 @@ class SpamFreeExpansionBuilder(SceneBuilder):
         p = scene.particles
         x, v = final.x, final.v
         return {"interpenetration_final": interpenetration(x[:, :2], p.types, scene.box.lo, scene.box.hi,
-                                                           scene.parameters["h"]),
+                                                           scene.parameters["h"], p.masses),
                 "momentum_change": float(np.linalg.norm((v[:, :2] * p.masses[:, None]).sum(axis=0)
                                                         - (p.velocities * p.masses[:, None]).sum(axis=0)))}
 

@@ -17,6 +17,7 @@ import numpy as np
 
 from ..rundir import read_summary
 from ..trajio import iter_frames
+from .frames import run_masses
 
 
 def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses=None) -> float:
@@ -37,12 +38,15 @@ def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses
 
 
 def interpenetration_series(run_dir, h: float) -> dict:
-    """I(t) over the frames of a run (float64 reader, one frame in memory), with the types from the dump."""
+    """I(t) over the frames of a run (float64 reader, one frame in memory), with the types from the dump
+    and the masses of the run's summary (``masses_by_type``; 1 for a run directory without that record)."""
     run_dir = Path(run_dir)
     dt = float(read_summary(run_dir)["dt"])
-    t, values, last = [], [], None
+    t, values, last, masses = [], [], None, None
     for fr in iter_frames(run_dir / "traj.dump"):
+        if masses is None or masses.size != fr.types.size:
+            masses = run_masses(run_dir, fr.types)
         t.append(fr.step * dt)
-        values.append(interpenetration(fr.x[:, :2], fr.types, fr.lo[:2], fr.hi[:2], h))
+        values.append(interpenetration(fr.x[:, :2], fr.types, fr.lo[:2], fr.hi[:2], h, masses))
         last = fr
     return {"time": np.array(t), "interpenetration": np.array(values), "last_frame": last}

@@ -138,13 +138,19 @@ RUN_KEYS = ("engine", "integrator", "dt", "dt_factor", "time", "steps", "dump_ev
 CHECK_KEYS = ("measure", "runs", "args", "expected", "theory", "compare", "tolerance", "allowance", "label", "source")
 
 
-def _runs(data: dict, path: Path) -> tuple[dict, dict]:
-    runs, groups = {}, {}
-    for group, t in data.items():
-        where = _where(path, f"runs.{group}")
+def _tables(data: dict, path: Path, section: str, accepted):
+    """(name, table, where) of each sub-table of ``section``, each a table of known keys only."""
+    for name, t in data.items():
+        where = _where(path, f"{section}.{name}")
         if not isinstance(t, dict):
             raise InputError(f"{where} must be a table")
-        _known(t, RUN_KEYS, where)
+        _known(t, accepted, where)
+        yield name, t, where
+
+
+def _runs(data: dict, path: Path) -> tuple[dict, dict]:
+    runs, groups = {}, {}
+    for group, t, where in _tables(data, path, "runs", RUN_KEYS):
         engine = _take(t, "engine", str, where)
         if engine not in ENGINE_NAMES:
             raise InputError(f"{where}: engine must be one of {', '.join(ENGINE_NAMES)}, got {engine!r}")
@@ -190,11 +196,7 @@ def _runs(data: dict, path: Path) -> tuple[dict, dict]:
 
 def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
     out = []
-    for name, t in data.items():
-        where = _where(path, f"checks.{name}")
-        if not isinstance(t, dict):
-            raise InputError(f"{where} must be a table")
-        _known(t, CHECK_KEYS, where)
+    for name, t, where in _tables(data, path, "checks", CHECK_KEYS):
         measure = _take(t, "measure", str, where)
         if measure not in MEASUREMENTS:
             raise unknown_key(measure, list(MEASUREMENTS), f"measure in {where}")

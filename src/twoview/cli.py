@@ -33,7 +33,8 @@ EPILOG_RUN = """examples:
   twoview run chain --engine reference -o out/chain-rk4
   twoview run chain --engine lammps --dt 0.04 -o out/chain-lammps
   twoview run chain --engine lammps --np 2 --set mode=all -o out/chain-np2
-exit codes: 0 ok, 1 engine failure, 2 bad input, 3 run became unstable (summary.json says where)"""
+exit codes: 0 ok, 1 engine failure, 2 bad input, 3 run became unstable (summary.json says where),
+4 run interrupted or its outputs incomplete, 130 stopped by Ctrl-C"""
 
 
 class Parser(argparse.ArgumentParser):
@@ -303,17 +304,25 @@ def cmd_run(args) -> int:
           f"dt = {s['dt']:g} in {fmt(s['wall_seconds'], '.3g')} s; energy error final "
           f"{fmt(e['final_rel_error'], '.3e')}, max {fmt(e['max_abs_rel_error'], '.3e')}; status {s['status']} "
           f"-> {args.out}")
+    return _status_exit(s)
+
+
+# exit status of a finished run by its status (argument errors exit 2 before any run)
+STATUS_EXIT = {"ok": 0, "error": 1, "unstable": 3, "interrupted": 4}
+
+
+def _status_exit(s: dict) -> int:
     if s["status"] != "ok":
         print(f"twoview: {s['status']}: {s['message']}", file=sys.stderr)
-        return 3
-    return 0
+    return STATUS_EXIT.get(s["status"], 1)
 
 
 def cmd_collect(args) -> int:
     s = collect(args.run_dir)
-    print(f"wrote {args.run_dir}/summary.json: status {s['status']}, energy error final "
-          f"{s['energy']['final_rel_error']:.3e}")
-    return 0 if s["status"] == "ok" else 3
+    err = s["energy"]["final_rel_error"]
+    print(f"wrote {args.run_dir}/summary.json: status {s['status']}, {s['steps_completed']} of {s['steps']} steps, "
+          f"energy error final {'n/a' if err is None else format(err, '.3e')}")
+    return _status_exit(s)
 
 
 def cmd_compare(args) -> int:

@@ -22,6 +22,7 @@ import numpy as np
 from . import __version__
 from .errors import InputError, ReadError
 from .monitor import energy_scale, relative_energy_error
+from .trajio import frame_steps
 
 THERMO_COLUMNS = ("step", "time", "ke", "pe", "etotal")
 RUN_FILES = ("summary.json", "thermo.csv", "traj.dump", "scene.toml")
@@ -71,8 +72,10 @@ def format_thermo_row(step: int, time: float, ke: float, pe: float) -> str:
     return f"{int(step)},{time:.17g},{ke:.17g},{pe:.17g},{ke + pe:.17g}\n"
 
 
-def read_thermo(run_dir: str | Path) -> dict[str, np.ndarray]:
-    """Columns of thermo.csv as float64 arrays (``step`` as int64)."""
+def read_thermo(run_dir: str | Path, whole_rows: bool = False) -> dict[str, np.ndarray]:
+    """Columns of thermo.csv as float64 arrays (``step`` as int64).
+
+    ``whole_rows``: leave out a last row without its newline (one being written when the run was killed)."""
     path = Path(run_dir) / "thermo.csv"
     if not path.is_file():
         raise ReadError(f"{str(run_dir)!r} is not a run directory: it has no thermo.csv")
@@ -80,7 +83,7 @@ def read_thermo(run_dir: str | Path) -> dict[str, np.ndarray]:
         header = fh.readline().strip().split(",")
         if header[: len(THERMO_COLUMNS)] != list(THERMO_COLUMNS):
             raise ReadError(f"{path}: unexpected header {','.join(header)!r}")
-        rows = [line.split(",") for line in fh if line.strip()]
+        rows = [line.split(",") for line in fh if line.strip() and (line.endswith("\n") or not whole_rows)]
     try:
         data = np.array(rows, dtype=float).reshape(-1, len(header))
     except ValueError as err:
@@ -91,6 +94,84 @@ def read_thermo(run_dir: str | Path) -> dict[str, np.ndarray]:
     cols = {name: data[:, k] for k, name in enumerate(header)}
     cols["step"] = cols["step"].astype(np.int64)
     return cols
+
+
+def drop_repeated_thermo_rows(run_dir: str | Path) -> int:
+    """Rewrite thermo.csv without the rows a new LAMMPS ``run`` repeats (fix print prints the step a run starts
+    from, which the run before already printed); returns how many rows were dropped.  The file is replaced
+    atomically, and only when it held repeats."""
+    path = Path(run_dir) / "thermo.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    keep, last, dropped = lines[:1], None, 0
+    for line in lines[1:]:
+        try:
+            step = int(line.split(",", 1)[0])
+        except ValueError:
+            keep.append(line)  # not ours to judge here: read_thermo reports a malformed row
+            continue
+        if last is not None and step <= last:
+            dropped += 1
+            continue
+        last = step
+        keep.append(line)
+    if dropped:
+        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+        tmp.write_text("".join(keep))
+        tmp.replace(path)
+    return dropped
+
+
+def output_problems(run_dir: str | Path, steps: int, thermo_every: int, dump_every: int,
+                    lammps_log: bool = False) -> list[str]:
+    """What is missing or inconsistent in a finished run's outputs; empty when thermo.csv holds exactly the
+    rows of :func:`output_steps`, traj.dump exactly its frames (each complete) and, with ``lammps_log``,
+    log.lammps ends with LAMMPS's closing "Total wall time" line."""
+    run_dir = Path(run_dir)
+    problems = []
+    try:
+        got = read_thermo(run_dir, whole_rows=True)["step"]
+    except ReadError as err:
+        problems.append(str(err))
+    else:
+        if not _tail(run_dir / "thermo.csv", 1).endswith("\n"):
+            problems.append("the last row of thermo.csv is cut off")
+        want = output_steps(steps, thermo_every)
+        if got.size == 0:
+            problems.append(f"thermo.csv holds no rows; expected {want.size}, up to step {steps}")
+        elif got[-1] < steps:
+            problems.append(f"thermo.csv ends at step {int(got[-1])} of {steps}")
+        elif not np.array_equal(got, want):
+            problems.append(f"thermo.csv holds {got.size} rows at steps other than the {want.size} expected "
+                            f"(every {thermo_every} and the last)")
+    try:
+        frames = frame_steps(run_dir / "traj.dump")
+    except ReadError as err:
+        problems.append(str(err))
+    else:
+        frames = frames[np.concatenate([[True], frames[1:] > np.maximum.accumulate(frames[:-1])])] \
+            if frames.size else frames
+        want = output_steps(steps, dump_every)
+        if frames.size == 0:
+            problems.append(f"traj.dump holds no frame; expected {want.size}")
+        elif frames[-1] < steps:
+            problems.append(f"traj.dump ends at step {int(frames[-1])} of {steps}")
+        elif not np.array_equal(frames, want):
+            problems.append(f"traj.dump holds {frames.size} frames at steps other than the {want.size} expected "
+                            f"(every {dump_every} and the last)")
+    if lammps_log:
+        log = run_dir / "log.lammps"
+        if not log.is_file():
+            problems.append("log.lammps is missing")
+        elif "Total wall time" not in _tail(log):
+            problems.append("log.lammps does not end with LAMMPS's 'Total wall time' line: LAMMPS did not finish")
+    return problems
+
+
+def _tail(path: Path, size: int = 4096) -> str:
+    with open(path, "rb") as fh:
+        fh.seek(0, 2)
+        fh.seek(max(0, fh.tell() - size))
+        return fh.read().decode(errors="replace")
 
 
 def thermo_first_row(run_dir: str | Path) -> tuple[float, float, float]:

@@ -18,7 +18,8 @@ import numpy as np
 
 from ..engines import get_engine
 from ..errors import EngineError, InputError
-from ..rundir import THERMO_COLUMNS, energy_record, read_thermo, staged, versions, write_json
+from ..rundir import (THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, output_problems, read_thermo, staged,
+                      versions, write_json)
 from ..scene.loader import scene_to_toml
 from ..scenes import get_builder
 from ..trajio import last_frame
@@ -72,11 +73,18 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
     """Write summary.json and scene.toml into ``stage`` and return the summary."""
     stage = Path(stage)
     (stage / "scene.toml").write_text(scene_to_toml(scene))
-    if (stage / "thermo.csv").is_file() or status == "ok":
-        thermo = read_thermo(stage)
+    if (stage / "thermo.csv").is_file():
+        drop_repeated_thermo_rows(stage)
+        thermo = read_thermo(stage, whole_rows=True)
     else:  # the engine failed before writing any output
         thermo = {c: np.zeros(0) for c in THERMO_COLUMNS}
     steps_done = int(thermo["step"][-1]) if len(thermo["step"]) else 0
+    if status == "ok":  # ok means every step ran and every output is complete
+        problems = output_problems(stage, scene.run.steps, scene.outputs.thermo_every, scene.outputs.dump_every,
+                                   lammps_log=engine == "lammps")
+        if problems:
+            status = "interrupted" if steps_done < scene.run.steps else "error"
+            message = "; ".join(problems)
     observables: dict = {}
     if status == "ok":
         builder = get_builder(scene.builder)

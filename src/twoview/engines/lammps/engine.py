@@ -59,7 +59,8 @@ class LammpsEngine(Engine):
         try:
             if ranks > 1:
                 ex = run_mpiexec(deck, folder, ranks, label, progress)
-                ex.status, ex.message = scan_thermo(folder, scene.run.dt)
+                if ex.status == "ok":
+                    ex.status, ex.message = scan_thermo(folder, scene.run.dt)
             else:
                 pairs = any(o.kind == "pair" for o in scene.interactions)
                 measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None

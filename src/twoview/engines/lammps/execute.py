@@ -184,7 +184,16 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
     bar.done()
     if proc.returncode != 0:
         text = (folder / "lammps.out").read_text(errors="replace")
+        log = folder / "log.lammps"
+        if log.is_file():
+            text += "\n" + log.read_text(errors="replace")
         errors = [ln.strip() for ln in text.splitlines() if "ERROR" in ln]
+        blown = next(((ln, a) for ln in errors for sign, a in BLOW_UP_SIGNS.items() if sign in ln), None)
+        if blown is not None:  # the same LAMMPS errors as in-process, reported by any rank
+            done = thermo_last_step(folder)
+            return Execution("unstable", f"LAMMPS under mpiexec -np {ranks} stopped after step {done}: "
+                             f"{blown[0].split(' (src/')[0]}; {blown[1]} (dt now {float(deck.dt):g})",
+                             done + 1, time.perf_counter() - t0)
         raise EngineError(f"LAMMPS under mpiexec -np {ranks} failed (exit {proc.returncode}): "
                           + (errors[0] if errors else text.strip().splitlines()[-1] if text.strip() else "no output"))
     return Execution("ok", "", deck.steps + 1, time.perf_counter() - t0)

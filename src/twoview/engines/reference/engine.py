@@ -166,6 +166,7 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
                         r = system.rates(s)
                 if release is not None and step == release.at_step:
                     s.x, box = release_lateral(s.x, box)
+                    lo3, hi3, per3 = box.embedded()  # the dump header says x is open from here on
                     evaluations = system.evaluations
                     system = System(scene, box)
                     r = system.rates(s)

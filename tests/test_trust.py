@@ -1,0 +1,146 @@
+"""A status that never lies: incomplete outputs are never ``ok``, a killed deck collects as ``interrupted``,
+blow-ups under mpiexec are ``unstable``, and the outputs say what the run did (dump flags, one row per step)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from twoview.engines.lammps.deck import write_deck
+from twoview.engines.lammps.loader import executable
+from twoview.rundir import drop_repeated_thermo_rows, output_problems, read_thermo
+from twoview.scene.loader import scene_to_toml
+from twoview.scenes import load_scene
+from twoview.trajio import iter_frames, write_frame
+from twoview.workflows.collect import collect
+from twoview.workflows.run import run_scene
+
+
+def twoview(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "twoview", *args], capture_output=True, text=True, cwd=cwd,
+                          stdin=subprocess.DEVNULL, timeout=300)
+
+
+# ---------------------------------------------------------------- output_problems on hand-written runs
+
+ROW = "{s},{t},1.0,2.0,3.0\n"
+
+
+def hand_run(path, thermo_steps, dump_steps, cut_row=False, log=None):
+    path.mkdir()
+    text = "step,time,ke,pe,etotal\n" + "".join(ROW.format(s=s, t=0.1 * s) for s in thermo_steps)
+    (path / "thermo.csv").write_text(text + ("12,1.2,1.0" if cut_row else ""))
+    with (path / "traj.dump").open("w") as fh:
+        for s in dump_steps:
+            write_frame(fh, s, [0, 0, 0], [1, 1, 1], (True, True, True), [1], [1], [[0.5]], [[0.0]])
+    if log is not None:
+        (path / "log.lammps").write_text(log)
+    return path
+
+
+def test_complete_outputs_have_no_problem(tmp_path):
+    # steps 10, thermo every 4: rows 0, 4, 8 and the last, 10; dump every 5: 0, 5, 10
+    run = hand_run(tmp_path / "r", [0, 4, 8, 10], [0, 5, 10], log="Loop time\nTotal wall time: 0:00:01\n")
+    assert output_problems(run, 10, 4, 5) == []
+    assert output_problems(run, 10, 4, 5, lammps_log=True) == []
+
+
+def test_each_missing_part_is_named(tmp_path):
+    short = hand_run(tmp_path / "a", [0, 4], [0, 5])
+    assert output_problems(short, 10, 4, 5) == ["thermo.csv ends at step 4 of 10", "traj.dump ends at step 5 of 10"]
+    gaps = hand_run(tmp_path / "b", [0, 8, 10], [0, 10])
+    assert output_problems(gaps, 10, 4, 5) == [
+        "thermo.csv holds 3 rows at steps other than the 4 expected (every 4 and the last)",
+        "traj.dump holds 2 frames at steps other than the 3 expected (every 5 and the last)"]
+    cut = hand_run(tmp_path / "c", [0, 4, 8, 10], [0, 5, 10], cut_row=True)
+    assert output_problems(cut, 10, 4, 5) == ["the last row of thermo.csv is cut off"]
+    empty = hand_run(tmp_path / "d", [], [])
+    assert output_problems(empty, 10, 4, 5) == ["thermo.csv holds no rows; expected 4, up to step 10",
+                                                 "traj.dump holds no frame; expected 3"]
+    unfinished = hand_run(tmp_path / "e", [0, 4, 8, 10], [0, 5, 10], log="Step Time\n 0 0\n")
+    assert output_problems(unfinished, 10, 4, 5, lammps_log=True) == [
+        "log.lammps does not end with LAMMPS's 'Total wall time' line: LAMMPS did not finish"]
+    nolog = hand_run(tmp_path / "f", [0, 4, 8, 10], [0, 5, 10])
+    assert output_problems(nolog, 10, 4, 5, lammps_log=True) == ["log.lammps is missing"]
+
+
+def test_a_frame_cut_in_the_middle_is_a_problem(tmp_path):
+    run = hand_run(tmp_path / "r", [0, 4, 8, 10], [0, 5, 10])
+    text = (run / "traj.dump").read_text()
+    (run / "traj.dump").write_text(text[: len(text) - 20])  # the last frame loses its atom row
+    problems = output_problems(run, 10, 4, 5)
+    assert len(problems) == 1 and "frame at step 10 is truncated" in problems[0]
+
+
+def test_repeated_rows_are_dropped_in_place(tmp_path):
+    run = hand_run(tmp_path / "r", [0, 4, 4, 8, 8, 10], [0, 5, 10])
+    assert drop_repeated_thermo_rows(run) == 2
+    assert [ln.split(",")[0] for ln in (run / "thermo.csv").read_text().splitlines()[1:]] == ["0", "4", "8", "10"]
+    assert drop_repeated_thermo_rows(run) == 0
+
+
+# ---------------------------------------------------------------- engines
+
+
+def test_reference_dump_flags_follow_the_lateral_release(tmp_path):
+    # md-column: x periodic during the equilibration, open after the release (the LAMMPS deck's change_box)
+    scene = load_scene("md-column", ["n=40", "width=4", "equilibration=0.2", "collapse=0.2", "dump_every=5",
+                                     "integrator=verlet"])
+    release = scene.control("lateral_release").at_step
+    s = run_scene(scene, tmp_path / "ref", "reference", progress=False)
+    assert s["status"] == "ok"
+    flags = {fr.step: fr.periodic[0] for fr in iter_frames(tmp_path / "ref" / "traj.dump")}
+    assert all(flags[k] for k in flags if k < release) and not any(flags[k] for k in flags if k > release)
+
+
+def test_lammps_md_column_writes_one_thermo_row_per_step(tmp_path):
+    scene = load_scene("md-column", ["n=40", "width=4", "equilibration=0.2", "collapse=0.2", "integrator=verlet"])
+    s = run_scene(scene, tmp_path / "lmp", "lammps", progress=False)
+    assert s["status"] == "ok"
+    steps = [int(ln.split(",")[0]) for ln in (tmp_path / "lmp" / "thermo.csv").read_text().splitlines()[1:]]
+    assert steps == sorted(set(steps)) and steps[-1] == scene.run.steps
+
+
+def test_a_blow_up_under_mpiexec_is_unstable(tmp_path):
+    # dt = 10 on the chain (w dt = 20 for the fastest mode): bonds stretch beyond any rank's ghost cutoff
+    r = twoview("run", "chain", "--engine", "lammps", "--np", "2", "--dt", "10", "-q", "-o", str(tmp_path / "o"))
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert r.returncode == 3, r.stderr
+    assert s["status"] == "unstable" and "try a smaller dt" in s["message"]
+
+
+# ---------------------------------------------------------------- a deck killed under bare lmp
+
+
+def test_collect_of_a_killed_lmp_says_interrupted(tmp_path):
+    scene = load_scene("chain", [], {"integrator": "verlet", "dt": 0.01, "time": 1e5})  # 10^7 steps: never finishes
+    deck_dir = tmp_path / "deck"
+    deck_dir.mkdir()
+    write_deck(scene).write(deck_dir)
+    (deck_dir / "scene.toml").write_text(scene_to_toml(scene))
+    proc = subprocess.Popen([executable("lmp"), "-in", "in.lmp"], cwd=deck_dir, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            th = deck_dir / "thermo.csv"
+            if th.is_file() and th.stat().st_size > 2000:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    r = twoview("collect", str(deck_dir))
+    s = json.loads((deck_dir / "summary.json").read_text())
+    assert r.returncode == 4, r.stderr
+    assert s["status"] == "interrupted"
+    assert f"of {scene.run.steps}" in s["message"] and "log.lammps does not end" in s["message"]
+    assert 0 < s["steps_completed"] < scene.run.steps
+    assert s["observables"] == {}
+    th = read_thermo(deck_dir)
+    assert th["step"][-1] == s["steps_completed"]

@@ -144,3 +144,40 @@ def test_collect_of_a_killed_lmp_says_interrupted(tmp_path):
     assert s["observables"] == {}
     th = read_thermo(deck_dir)
     assert th["step"][-1] == s["steps_completed"]
+
+
+@pytest.mark.parametrize("eos", ["hoover-ideal", "cubic"])
+def test_lammps_route_of_a_spam_scene_dumps_rho_and_e(tmp_path, eos):
+    # dump_every 7 of 10 steps: the last frame comes from the deck's closing write_dump
+    sets = ["n=256", "dump_every=7"] + (["eos=cubic", "density=summation"] if eos == "cubic" else [])
+    scene = load_scene("spam-free-expansion", sets, {"integrator": "verlet", "time": 0.5, "dt": 0.05})
+    for eng in ("reference", "lammps"):
+        assert run_scene(scene, tmp_path / eng, eng, progress=False)["status"] == "ok"
+    ref, lmp = (list(iter_frames(tmp_path / eng / "traj.dump")) for eng in ("reference", "lammps"))
+    assert [f.step for f in lmp] == [0, 7, 10]
+    for a, b in zip(ref, lmp):
+        # the same trajectory (one algorithm, rounding only), so the same summation density
+        rho = a.columns["rho"]
+        if eos == "hoover-ideal":
+            assert np.max(np.abs(b.columns["rho"] - rho)) < 1e-12 * np.max(rho)
+            np.testing.assert_array_equal(b.columns["e"], 0.5 * b.columns["rho"])  # e = rho/2 on the adiabat
+        else:
+            assert "rho" not in b.columns  # LAMMPS's eam gives F(rho), not the sign of rho - 1
+            np.testing.assert_allclose(b.columns["e"], 0.5 * (rho - 1.0) ** 2, rtol=0, atol=1e-9)
+
+
+def test_bond_only_deck_gives_the_same_energy_with_the_openmp_suffix(tmp_path):
+    # LAMMPS's OPENMP suffix replaces bond styles only when a pair style exists (LAMMPS issue 1577): the chain
+    # deck carries pair_style zero, so `lmp -sf omp` must reproduce the plain run's energies
+    scene = load_scene("chain", [], {"integrator": "verlet", "dt": 0.04, "time": 4.0})
+    rows = {}
+    for name, extra in (("plain", []), ("omp", ["-sf", "omp", "-pk", "omp", "2"])):
+        d = tmp_path / name
+        d.mkdir()
+        write_deck(scene).write(d)
+        subprocess.run([executable("lmp"), *extra, "-in", "in.lmp"], cwd=d, check=True, capture_output=True,
+                       timeout=120)
+        rows[name] = read_thermo(d)
+    e = rows["plain"]["etotal"]
+    assert rows["omp"]["step"].tolist() == rows["plain"]["step"].tolist()
+    assert np.max(np.abs(rows["omp"]["etotal"] - e)) <= 1e-12 * abs(e[0])

@@ -17,12 +17,13 @@ import numpy as np
 from ... import __version__
 from ...errors import EngineUnavailable
 from ...physics.bonds import HarmonicSpring, lammps_bond_coeff
+from ...physics.kernels import kernel_self
 from ...physics.potentials import make_potential
 from ...physics.spam_eam import setfl_text
 from ...safe_text import check_title
 from ...space import minimum_image
 from .capabilities import md_equivalent, unsupported
-from .commands import Deck, embedded_state, num, output_commands
+from .commands import DUMP_COLUMNS, Deck, embedded_state, num, output_commands
 from .sph_deck import write_sph_deck
 from .tables import bond_table_text, table_text
 
@@ -40,9 +41,26 @@ def write_deck(scene) -> Deck:
     route = md_equivalent(scene, sph)
     if route is None:
         return write_sph_deck(scene)
-    deck = write_md_deck(*route)
+    deck = write_md_deck(*route, per_atom=_smooth_columns(scene, sph))
     deck.setup.insert(1, "# Exact MD route for a SPAM scene: same trajectories as the smooth-particle equations.")
     return deck
+
+
+def _smooth_columns(scene, sph) -> tuple:
+    """The dump columns rho and e of an exact MD route, from the per-atom pair energy pe_i.
+
+    P = rho^2/2 (Lucy pair potential phi = m^2 w): pe_i = m^2 sum_j w_ij / 2, so rho_i = m w(0) + 2 pe_i / m
+    and e_i = rho_i / 2.  P = rho^3 - rho^2 (eam/alloy): pe_i = F(rho_i) = m e_i, so e_i = pe_i / m; rho_i is
+    1 +- sqrt(2 e_i), whose sign LAMMPS does not give, so that dump has e only."""
+    m = float(scene.particles.masses[0])
+    cmds = ["compute twv_peatom all pe/atom pair"]
+    if sph.eos == "hoover-ideal":
+        w0 = kernel_self("lucy", sph.h, 2)
+        cmds += [f"variable twv_rho atom {num(m * w0)}+2.0*c_twv_peatom/{num(m)}   # summation density",
+                 "variable twv_e atom 0.5*v_twv_rho   # e = rho/2 along the adiabat of P = rho^2/2"]
+        return cmds, "v_twv_rho v_twv_e", "colname v_twv_rho rho colname v_twv_e e "
+    cmds.append(f"variable twv_e atom c_twv_peatom/{num(m)}   # e = F(rho)/m along the adiabat")
+    return cmds, "v_twv_e", "colname v_twv_e e "
 
 
 def data_file(scene) -> str:
@@ -86,8 +104,10 @@ def _max_bond_length(scene) -> float:
     return best
 
 
-def write_md_deck(scene, pe_offset: float = 0.0) -> Deck:
-    """The deck of a molecular-dynamics scene (fix nve); LAMMPS's pe plus ``pe_offset`` goes to thermo.csv."""
+def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", "")) -> Deck:
+    """The deck of a molecular-dynamics scene (fix nve); LAMMPS's pe plus ``pe_offset`` goes to thermo.csv.
+
+    ``per_atom``: (commands, dump columns, dump_modify colname pairs) of further per-atom dump columns."""
     title = check_title(scene.title)
     lo, hi, per = scene.box.embedded()
     dim = max(2, scene.dimension)
@@ -148,8 +168,11 @@ def write_md_deck(scene, pe_offset: float = 0.0) -> Deck:
                   + "   # SPAM, P = rho^3 - rho^2, as an embedded-atom potential"]
         pairs = pairs or [eam]
     if bonds and not pairs:
-        # No pair style: ghost atoms must still reach every bond partner.
-        setup.append(f"comm_modify cutoff {num(2.0 * _max_bond_length(scene) + 0.3)}")
+        # No pair style: ghost atoms must still reach every bond partner.  pair_style zero adds no force; it
+        # is there because the OPENMP suffix (lmp -sf omp) switches bond styles only when a pair style exists.
+        setup += [f"pair_style zero {num(_max_bond_length(scene))}   # no pair force (see above)",
+                  "pair_coeff * *",
+                  f"comm_modify cutoff {num(2.0 * _max_bond_length(scene) + 0.3)}"]
     setup += [
         f"neighbor {num(skin)} bin",
         "neigh_modify every 1 delay 0 check yes",
@@ -188,9 +211,11 @@ def write_md_deck(scene, pe_offset: float = 0.0) -> Deck:
     setup += [
         "compute twv_ke all ke",
         "compute twv_pe all pe",
+        *per_atom[0],
     ]
-    setup += output_commands(t_every, d_every, steps, pe_offset=pe_offset)
+    columns = f"{DUMP_COLUMNS} {per_atom[1]}".strip()
+    setup += output_commands(t_every, d_every, steps, columns, per_atom[2].strip(), pe_offset=pe_offset)
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
-                thermo_every=t_every, dump_every=d_every, files=files,
+                thermo_every=t_every, dump_every=d_every, files=files, dump_columns=columns, dump_names=per_atom[2],
                 lepton=opt.potential == "exact" and any(p.kind == "pair" for p in pairs), pe_offset=pe_offset,
                 phases=phases if len(phases) > 1 else [], watch_from=watch_from)

@@ -26,8 +26,11 @@ def test_chain_deck_is_a_bonded_chain_with_lammps_factor_of_two():
 
 def test_deck_emits_only_what_the_scene_holds():
     text = deck_for().text
-    for absent in ("gravity", "pair_style", "wall", "temp/rescale", "shell"):
+    for absent in ("gravity", "wall", "temp/rescale", "shell", "lepton", "pair_style table"):
         assert absent not in text
+    # the only pair style of a bond-only deck is zero (so that `lmp -sf omp` switches the bond style)
+    assert [ln.split("#")[0].split()[:2] for ln in text.splitlines() if ln.startswith("pair_")] == \
+        [["pair_style", "zero"], ["pair_coeff", "*"]]
 
 
 def test_numbers_are_written_in_full_precision():

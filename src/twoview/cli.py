@@ -7,6 +7,9 @@ Exit codes: 0 ok; 1 engine failure or a failed validation; 2 bad input
 from __future__ import annotations
 
 import argparse
+import os
+import signal
+import threading
 import sys
 from pathlib import Path
 
@@ -131,7 +134,9 @@ def build_parser() -> Parser:
     _scene_options(p)
     p.add_argument("--engine", required=True, choices=("lammps", "reference"))
     p.add_argument("--np", type=_positive_int, default=1, metavar="N",
-                   help="MPI ranks for the lammps engine (runs `mpiexec -np N lmp -in in.lmp`)")
+                   help="MPI ranks for the lammps engine (runs `mpiexec -np N lmp -in in.lmp`); at most the "
+                        "number of cores unless --oversubscribe")
+    p.add_argument("--oversubscribe", action="store_true", help="allow --np above the number of cores")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="new directory to write")
 
     p = sub.add_parser("collect", help="add summary.json to a deck run by bare lmp",
@@ -294,6 +299,10 @@ def cmd_deck(args) -> int:
 def cmd_run(args) -> int:
     if args.np > 1 and args.engine != "lammps":
         raise InputError("--np applies to the lammps engine only; the reference engine runs on one core")
+    cores = os.cpu_count() or 1
+    if args.np > cores and not args.oversubscribe:
+        raise InputError(f"--np {args.np} is more ranks than the {cores} cores of this machine; "
+                         "add --oversubscribe to run them anyway")
     check_output_dir(args.out)
     scene = load_scene(args.scene, args.sets, _overrides(args))
     s = run_scene(scene, args.out, args.engine, ranks=args.np, progress=not args.quiet, fixed=_fixed(args))
@@ -451,16 +460,27 @@ COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd
             "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration, "column": cmd_column}
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (what batch schedulers send), handled like Ctrl-C: the run stops and its staging is removed."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         return COMMANDS[args.command](args)
     except TwoviewError as err:
         print(f"twoview: error: {err}", file=sys.stderr)
         return err.exit_code
-    except KeyboardInterrupt:
-        print("twoview: interrupted; nothing was written under the output name", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
+        print(f"twoview: {what}; nothing was written under the output name", file=sys.stderr)
+        return 143 if isinstance(err, Terminated) else 130
 
 
 if __name__ == "__main__":

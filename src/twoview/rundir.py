@@ -39,24 +39,80 @@ def check_output_dir(path: str | Path) -> Path:
     return path
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # a process of another user
+        return True
+    return True
+
+
+def _pid_of(name: str) -> int | None:
+    try:
+        return int(name.rsplit("-", 1)[1])
+    except (IndexError, ValueError):
+        return None
+
+
+def _take_lock(lock: Path, target: Path) -> None:
+    """Hold ``lock`` for this process, or refuse at once when a live twoview process holds it; the staging
+    folders of dead runs to the same target are removed."""
+    for attempt in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                holder = int(lock.read_text().strip() or 0)
+            except (OSError, ValueError):
+                holder = 0
+            if holder and holder != os.getpid() and _alive(holder):
+                raise InputError(f"another twoview run (pid {holder}) is writing {str(target)!r}; wait for it "
+                                 "or choose another -o") from None
+            lock.unlink(missing_ok=True)  # left by a run that died
+            continue
+        with os.fdopen(fd, "w") as fh:
+            fh.write(f"{os.getpid()}\n")
+        break
+    for old in target.parent.glob(f".{target.name}.partial-*"):
+        pid = _pid_of(old.name)
+        if pid is not None and not _alive(pid):
+            shutil.rmtree(old, ignore_errors=True)
+
+
 @contextlib.contextmanager
 def staged(path: str | Path):
-    """Yield a fresh staging folder; on success move it to ``path``, on failure remove it."""
+    """Yield a fresh staging folder; on success move it to ``path``, on failure remove it.
+
+    A lock file ``.NAME.lock`` beside the target makes a second run to the same output refuse at once; staging
+    folders ``.NAME.partial-PID`` of runs that died (SIGKILL) are removed when the next run takes the lock."""
     path = check_output_dir(path).resolve()
-    path.parent.mkdir(parents=True, exist_ok=True)
+    lock = path.parent / f".{path.name}.lock"
     stage = path.parent / f".{path.name}.partial-{os.getpid()}"
-    if stage.exists():
-        shutil.rmtree(stage)
-    stage.mkdir()
     try:
-        yield stage
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    check_output_dir(path)
-    if path.exists():
-        path.rmdir()
-    stage.rename(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _take_lock(lock, path)
+    except OSError as err:
+        raise InputError(f"cannot write {str(path)!r}: {err.strerror or err}") from None
+    try:
+        try:
+            if stage.exists():
+                shutil.rmtree(stage)
+            stage.mkdir()
+        except OSError as err:
+            raise InputError(f"cannot write {str(path)!r}: {err.strerror or err}") from None
+        try:
+            yield stage
+        except BaseException:
+            shutil.rmtree(stage, ignore_errors=True)
+            raise
+        check_output_dir(path)
+        if path.exists():
+            path.rmdir()
+        stage.rename(path)
+    finally:
+        lock.unlink(missing_ok=True)
 
 
 def output_steps(steps: int, every: int) -> np.ndarray:

@@ -12,6 +12,7 @@ import contextlib
 import math
 import os
 import re
+import signal
 import subprocess
 import time
 from dataclasses import dataclass
@@ -164,6 +165,33 @@ def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
     return float(m[1]) / int(m[3])
 
 
+def _die_with_parent() -> None:
+    """In the child before exec (Linux): SIGKILL it when the process that started it dies."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+
+
+def stop_group(proc, grace: float = 3.0) -> None:
+    """End a child started with start_new_session and every process of its group: SIGTERM, then SIGKILL."""
+    if proc.poll() is not None:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(proc.pid, signal.SIGKILL)  # ranks left behind by a mpiexec that ended
+        return
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(grace)
+    except subprocess.TimeoutExpired:
+        pass
+    with contextlib.suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
 def first_bad(folder: Path, dt: float) -> str | None:
     """The message for the first row of the folder's thermo.csv that is non-finite or beyond the energy bound."""
     return first_bad_row(read_thermo(folder), dt)
@@ -176,11 +204,17 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
     t0 = time.perf_counter()
     bar = Progress(label, deck.steps, progress)
     with open(folder / "lammps.out", "w") as out:
+        # its own process group (signals to twoview's terminal do not reach it directly), killed with twoview:
+        # on any exception here (Ctrl-C, SIGTERM) by stop_group, and if twoview is SIGKILLed by the
+        # parent-death signal
         proc = subprocess.Popen(cmd, cwd=folder, stdout=out, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL)
-        while proc.poll() is None:
-            time.sleep(0.2)
-            bar.update(thermo_last_step(folder))
+                                stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
+        try:
+            while proc.poll() is None:
+                time.sleep(0.2)
+                bar.update(thermo_last_step(folder))
+        finally:
+            stop_group(proc)
     bar.done()
     if proc.returncode != 0:
         text = (folder / "lammps.out").read_text(errors="replace")

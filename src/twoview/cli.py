@@ -321,6 +321,8 @@ STATUS_EXIT = {"ok": 0, "error": 1, "unstable": 3, "interrupted": 4}
 
 
 def _status_exit(s: dict) -> int:
+    for w in s.get("warnings", []):
+        print(f"twoview: warning: {w}", file=sys.stderr)
     if s["status"] != "ok":
         print(f"twoview: {s['status']}: {s['message']}", file=sys.stderr)
     return STATUS_EXIT.get(s["status"], 1)

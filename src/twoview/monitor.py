@@ -8,6 +8,8 @@ import time
 
 # A run is declared unstable when |E - E0| exceeds this fraction of the energy scale.
 ENERGY_JUMP_BOUND = 1.0
+# A run that stays below the bound but whose energy drifted beyond this fraction is ok with a warning.
+ENERGY_WARNING_LEVEL = 0.01
 
 
 class Progress:
@@ -83,3 +85,20 @@ def first_bad_row(thermo: dict, dt: float) -> str | None:
         if bad:
             return bad
     return None
+
+
+def energy_warning(thermo: dict, from_step: int = 0) -> str | None:
+    """A warning when max |E - E_ref| over the rows from ``from_step`` on (E_ref: the first of them; before it a
+    thermostat acts) exceeds ENERGY_WARNING_LEVEL of the energy scale, else None."""
+    sel = thermo["step"] >= from_step
+    e, ke, pe = thermo["etotal"][sel], thermo["ke"][sel], thermo["pe"][sel]
+    if len(e) < 2:
+        return None
+    rel = relative_energy_error(e, e[0], energy_scale(e[0], ke[0], pe[0]))
+    worst = float(max(abs(rel.max()), abs(rel.min())))
+    if not worst > ENERGY_WARNING_LEVEL:
+        return None
+    where = f" after step {from_step} (the kinetic-energy control acts before it)" if from_step else ""
+    return (f"the total energy drifted by up to {worst:.3g} of its scale{where}, beyond the warning level "
+            f"{ENERGY_WARNING_LEVEL:g}: the results carry that much integration error; a smaller dt reduces it")
+

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..engines import get_engine
 from ..errors import EngineError, InputError
+from ..monitor import energy_warning
 from ..rundir import (THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, output_problems, read_thermo, staged,
                       versions, write_json)
 from ..scene.loader import scene_to_toml
@@ -113,6 +114,11 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
         "observables": observables,
         "outputs": {"thermo_every": scene.outputs.thermo_every, "dump_every": scene.outputs.dump_every},
     }
+    if status == "ok":
+        kin = scene.control("kinetic_control")
+        warning = energy_warning(thermo, kin.until_step if kin is not None else 0)
+        if warning:
+            summary["warnings"] = [warning]
     masses = masses_by_type(scene.particles)
     if masses is not None:
         summary["masses_by_type"] = masses

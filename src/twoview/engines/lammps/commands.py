@@ -39,7 +39,8 @@ class Deck:
     single_run: bool = False  # must run as one `run N` (fix sph resets its velocity estimate at each run)
     pe_offset: float = 0.0  # added to LAMMPS's pe in thermo.csv (an exact route whose energy zero differs)
     phases: list = field(default_factory=list)  # [(steps, commands before)]; empty: one phase of `steps`
-    watch_from: int = 0  # the energy bound applies from this step (a thermostat acts before it)
+    watch_from: int = 0  # the energy bound applies to E from this step (a thermostat acts before it)
+    control_fix: str = ""  # the thermostat's fix; before watch_from the bound applies to E + its energy removed
 
     def final_output(self, step: int) -> list[str]:
         """Commands that add the row and frame of ``step`` when the regular output skipped it."""

@@ -218,4 +218,5 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
     return Deck(setup=setup, steps=steps, data=data_file(scene), dt=scene.run.dt,
                 thermo_every=t_every, dump_every=d_every, files=files, dump_columns=columns, dump_names=per_atom[2],
                 lepton=opt.potential == "exact" and any(p.kind == "pair" for p in pairs), pe_offset=pe_offset,
-                phases=phases if len(phases) > 1 else [], watch_from=watch_from)
+                phases=phases if len(phases) > 1 else [], watch_from=watch_from,
+                control_fix="twv_kin" if kin is not None else "")

@@ -1,14 +1,17 @@
 """Execute a written deck: in-process through the LAMMPS Python API, or as ``mpiexec -np N lmp``.
 
 In-process, the ``run`` is split into chunks (``run M pre no post no`` after
-the first) so that progress is shown and the energy is watched between
-chunks; the commands and outputs are the same as those of the single
-``run N`` in ``in.lmp``.
+the first) of about WATCH_SECONDS of wall time (and at most a twentieth of the
+run) so that progress is shown and the energy is watched between chunks; the
+commands and outputs are the same as those of the single ``run N`` in
+``in.lmp``.  Under mpiexec the rows of thermo.csv are watched as LAMMPS writes
+them (ThermoWatch), and the job is stopped at the first bad row.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import math
 import os
 import re
@@ -36,6 +39,10 @@ BLOW_UP_SIGNS = {
                                           "expression instead of a table (or a smaller dt if they should not meet)",
     "Bond length < table inner cutoff": "a bond became shorter than its table covers: try a smaller dt",
     "Bond length > table outer cutoff": "a bond became longer than its table covers: try a smaller dt",
+    "Particle on or inside fix wall": "a particle crossed the wall: try a smaller dt",
+    "cannot be 0.0": "the kinetic-energy control found a zero temperature (particles at rest or lost): "
+                     "try a smaller dt",
+    "Bond/angle/dihedral extent": "a bond stretched across more than half the box: try a smaller dt",
 }
 LEPTON_HINT = ("LAMMPS's pair_style lepton divides the force by r, so two particles at exactly zero separation "
                "give non-finite forces (the reference engine evaluates F/r directly); otherwise try a smaller dt")
@@ -55,6 +62,21 @@ def _lammps_message(err: Exception) -> str:
     return text or type(err).__name__
 
 
+WATCH_SECONDS = 0.5  # in-process LAMMPS runs in chunks of about this much wall time, the energy checked after each
+
+
+def _runs(phases, size):
+    """(steps, commands before, whether it needs a full setup) of each run command: every phase in pieces of
+    ``size()`` steps, asked afresh before each piece."""
+    for n, pre in phases:
+        left, first = n, True
+        while left > 0:
+            m = min(size(), left)
+            yield m, (pre if first else []), first
+            left -= m
+            first = False
+
+
 def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None) -> Execution:
     """Run the deck in this process.  ``measure(lmp, step) -> dict``, if given, is called after the
     first chunk and at the end (its time is not counted in wall_seconds)."""
@@ -68,20 +90,17 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
     try:
         lmp = lmp_cls(cmdargs=["-log", "log.lammps", "-screen", "none", "-nocite"])
         lmp.commands_list(deck.setup)
-        chunk = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
+        most = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
         bar = Progress(label, deck.steps, progress)
         e0 = scale = None
-        plan = []  # (steps, commands before, whether this run needs a full setup)
-        for n, pre in deck.run_phases():
-            left, first = n, True
-            while left > 0:
-                m_ = min(chunk, left)
-                plan.append((m_, pre if first else [], first))
-                left -= m_
-                first = False
-        for m, pre, fresh in plan:
+        chunk = most if deck.single_run else min(most, 50)
+        for m, pre, fresh in _runs(deck.run_phases(), lambda: chunk):
             lmp.commands_list(pre)
+            tc = time.perf_counter()
             lmp.command(f"run {m}" if runs == 0 or (fresh and pre) else f"run {m} pre no post no")
+            per_step = (time.perf_counter() - tc) / m
+            if not deck.single_run:
+                chunk = max(1, min(most, int(WATCH_SECONDS / per_step) if per_step > 0 else most))
             runs += 1
             done += m
             ke = lmp.extract_compute("twv_ke", 0, 0)
@@ -89,8 +108,10 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             if e0 is None or (deck.watch_from and done - m < deck.watch_from <= done):
                 e0 = (ke + pe, ke, pe) if e0 is not None else thermo_first_row(folder)
                 scale = energy_scale(*e0)
-            if done <= deck.watch_from:
-                bad = None if math.isfinite(ke + pe) else check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
+            if done <= deck.watch_from and deck.control_fix:
+                # fix temp/rescale and temp/berendsen report the energy they removed: E + that is conserved
+                removed = lmp.extract_fix(deck.control_fix, 0, 0)
+                bad = check_energy(done, ke + pe + removed, e0[0], scale, float(deck.dt))
             else:
                 bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
             if bad:
@@ -168,8 +189,6 @@ def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
 def _die_with_parent() -> None:
     """In the child before exec (Linux): SIGKILL it when the process that started it dies."""
     try:
-        import ctypes
-
         ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):
         pass
@@ -197,6 +216,44 @@ def first_bad(folder: Path, dt: float) -> str | None:
     return first_bad_row(read_thermo(folder), dt)
 
 
+class ThermoWatch:
+    """Reads the rows a running LAMMPS appends to thermo.csv and judges each: non-finite energies always, the
+    energy bound from ``watch_from`` on (against the row at watch_from; a thermostat acts before it, and
+    thermo.csv does not carry the energy it removes)."""
+
+    def __init__(self, path: Path, dt: float, watch_from: int = 0):
+        self.path, self.dt, self.watch_from = path, float(dt), int(watch_from)
+        self.offset, self.ref, self.last_step = 0, None, 0
+
+    def poll(self) -> str | None:
+        try:
+            with open(self.path, "rb") as fh:
+                fh.seek(self.offset)
+                chunk = fh.read()
+        except OSError:
+            return None
+        end = chunk.rfind(b"\n")
+        if end < 0:
+            return None
+        self.offset += end + 1
+        for line in chunk[: end + 1].decode(errors="replace").splitlines():
+            try:
+                step, _, ke, pe, et = (float(t) for t in line.split(",")[:5])
+            except ValueError:
+                continue  # the header
+            step = int(step)
+            if step < self.last_step:
+                continue
+            self.last_step = step
+            if step >= self.watch_from and self.ref is None:
+                self.ref = (et, energy_scale(et, ke, pe))
+            if not math.isfinite(et) or (self.ref is not None and step > self.watch_from):
+                bad = check_energy(step, et, *(self.ref or (et, 1.0)), self.dt)
+                if bad:
+                    return bad
+        return None
+
+
 def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = True) -> Execution:
     """``mpiexec -np ranks lmp -in in.lmp`` in ``folder``; progress from the rows of thermo.csv."""
     cmd = [executable("mpiexec"), "-np", str(ranks), executable("lmp"), "-in", "in.lmp",
@@ -209,13 +266,19 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
         # parent-death signal
         proc = subprocess.Popen(cmd, cwd=folder, stdout=out, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
+        watch = ThermoWatch(folder / "thermo.csv", deck.dt, deck.watch_from)
+        bad = None
         try:
-            while proc.poll() is None:
+            while proc.poll() is None and bad is None:
                 time.sleep(0.2)
-                bar.update(thermo_last_step(folder))
+                bad = watch.poll()
+                bar.update(watch.last_step)
+            bad = bad or watch.poll()
         finally:
             stop_group(proc)
     bar.done()
+    if bad:
+        return Execution("unstable", bad, watch.last_step + 1, time.perf_counter() - t0)
     if proc.returncode != 0:
         text = (folder / "lammps.out").read_text(errors="replace")
         log = folder / "log.lammps"

@@ -157,27 +157,30 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
             emit(0, s, ke, pe)
             e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)
             kin, release = scene.control("kinetic_control"), scene.control("lateral_release")
+            work = 0.0  # the kinetic energy the control has added: E - work is conserved while it acts
             for step in range(1, steps + 1):
                 s, r = step_fn(s, r, dt, system, factor)
                 ke = kinetic_energy(s.v, m)
                 if kin is not None and step <= kin.until_step:  # end of step, as fix temp/rescale, temp/berendsen
+                    ke_before = ke
                     s.v, ke = control_kinetic(s.v, ke, kin, p.n, dt)
+                    work += ke - ke_before
                     if rk4 and system.velocity_dependent:
                         r = system.rates(s)
-                if release is not None and step == release.at_step:
+                pe = potential(s, r)
+                bad = check_energy(step, ke + pe - work, e0, scale, dt)  # the step, before any release
+                if release is not None and step == release.at_step < steps and not bad:  # as the deck's phases
                     s.x, box = release_lateral(s.x, box)
                     lo3, hi3, per3 = box.embedded()  # the dump header says x is open from here on
                     evaluations = system.evaluations
                     system = System(scene, box)
                     r = system.rates(s)
                     system.evaluations = evaluations  # the same positions: not a new evaluation of the dynamics
-                pe = potential(s, r)
-                bad = None if (kin is not None and step <= kin.until_step) else check_energy(step, ke + pe, e0,
-                                                                                             scale, dt)
-                if bad is None and not np.isfinite(ke + pe):
-                    bad = f"the total energy became non-finite at step {step}; try a smaller dt (now {dt:g})"
+                    pe = potential(s, r)  # less the interactions across the released boundary
+                    e0, scale = ke + pe - work, energy_scale(ke + pe, ke, pe)
                 if kin is not None and step == kin.until_step:
                     e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)  # the energy is conserved from here on
+                    work = 0.0
                 if bad or not np.all(np.isfinite(s.x)):
                     status = "unstable"
                     message = bad or f"non-finite positions at step {step}; try a smaller dt (now {dt:g})"

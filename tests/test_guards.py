@@ -1,0 +1,63 @@
+"""The stability guard on every path: each scene on each engine, one rank and mpiexec -np 2, in the
+thermostat phase and without it, at a timestep far beyond its stability limit ends `unstable`, exit 3, within
+seconds.  (The limits: the chain's w dt < 2.83 for RK4 and 2 for Verlet, w = 2 for unit springs, derived in
+physics.linear_theory; the fluids' dt ~ 0.1 of a collision time; here dt is 3 to 1000 times the scene's own.)"""
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+CASES = {
+    "chain": ["chain", "--dt", "10"],
+    "free-expansion": ["free-expansion", "--set", "n=1024", "--dt", "3"],
+    "md-column-thermostat": ["md-column", "--set", "n=200", "--set", "width=10", "--set", "equilibration=20",
+                             "--set", "collapse=0", "--dt", "0.3"],
+    "spam-free-expansion": ["spam-free-expansion", "--set", "n=1024", "--dt", "6"],
+    "sph-gas": ["sph-gas", "--set", "n=256", "--dt", "2"],
+}
+ENGINES = {"reference-rk4": ["--engine", "reference", "--integrator", "rk4"],
+           "reference-verlet": ["--engine", "reference", "--integrator", "verlet"],
+           "lammps": ["--engine", "lammps"],
+           "lammps-np2": ["--engine", "lammps", "--np", "2"]}
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("case", CASES)
+def test_an_unstable_timestep_ends_unstable(tmp_path, case, engine):
+    args = CASES[case] + ENGINES[engine]
+    t0 = time.monotonic()
+    r = subprocess.run([sys.executable, "-m", "twoview", "run", *args, "-q", "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    wall = time.monotonic() - t0
+    if r.returncode == 2 and "cannot run scene" in r.stderr:
+        pytest.skip(r.stderr.strip())  # a combination the engine cannot express (refused before running)
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (r.returncode, s["status"]) == (3, "unstable"), r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("twoview: unstable: ") and "Traceback" not in r.stderr
+    assert "smaller dt" in s["message"]
+    assert 0 <= s["steps_completed"] <= s["steps"]  # the bad row may be the last one LAMMPS wrote
+    assert wall < 60
+
+
+def test_a_bounded_energy_error_is_ok_with_a_warning(tmp_path):
+    # Two particles through Lucy's bounded potential: RK4 at dt = 5 cannot blow up (the energy can change by at
+    # most the potential's range), but it drifts by 0.3 of the scale (measured), beyond the 1% warning level
+    r = subprocess.run([sys.executable, "-m", "twoview", "run", "collision", "--engine", "reference",
+                        "--integrator", "rk4", "--dt", "5", "-q", "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (r.returncode, s["status"]) == (0, "ok"), r.stderr
+    assert len(s["warnings"]) == 1 and "beyond the warning level 0.01" in s["warnings"][0]
+    assert r.stderr == f"twoview: warning: {s['warnings'][0]}\n"
+    drift = s["energy"]["max_abs_rel_error"]
+    assert 0.01 < drift < 1.0 and f"up to {drift:.3g} of its scale" in s["warnings"][0]
+
+
+def test_a_well_resolved_run_has_no_warning(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "twoview", "run", "collision", "--engine", "reference",
+                        "-q", "-o", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert r.returncode == 0 and r.stderr == "" and "warnings" not in s

@@ -70,6 +70,28 @@ def test_grid_fields_on_a_shifted_non_square_box():
     np.testing.assert_array_equal(g["weight"], g["rho"])  # unit mass
 
 
+def test_field_inputs_are_checked():
+    x, v = np.array([[1.0, 1.0], [2.0, 2.0]]), np.zeros((2, 2))
+    box_msg = r"^the box needs lo < hi on both axes; got lo = \[0.0, 0.0\], hi = "
+    for lo, hi in (([0, 0], [8, 0]), ([0, 0], [0, 8]), ([0, 0], [-1, 8]), ([0, 0, 0], [8]), ([0], [8, 8])):
+        with pytest.raises(InputError, match=box_msg if len(lo) == 2 and len(hi) == 2 else "^the box needs"):
+            cell_fields(x, v, 1.0, lo, hi, 2)
+    assert cell_fields(x, v, 1.0, [0, 0], [0.5, 0.5], 1)["count"].tolist() == [[2]]  # a box under 1 is fine
+    for bad_x, bad_v, m in ((np.array([[np.nan, 1.0], [2.0, 2.0]]), v, 1.0), (x, np.array([[0, np.inf], [0, 0]]), 1.0),
+                            (x, v, [1.0, np.nan])):
+        with pytest.raises(InputError, match="^positions, velocities and masses must be finite$"):
+            cell_fields(bad_x, bad_v, m, [0, 0], [8, 8], 2)
+    with pytest.raises(InputError, match=r"^masses must be a scalar or have shape \(2,\); got \(3,\)$"):
+        cell_fields(x, v, [1.0, 2.0, 3.0], [0, 0], [8, 8], 2)
+    # h: positive, at most half the smaller box side (8 x 6 here: h = 3 is the largest allowed)
+    assert particle_fields(x, v, 1.0, [0, 0], [8, 6], 3.0)["neighbours"].tolist() == [2, 2]
+    assert particle_fields(x, v, 1.0, [0, 0], [8, 6], 0.5)["neighbours"].tolist() == [1, 1]
+    for h in (3.01, 0.0, -1.0):
+        with pytest.raises(InputError, match=rf"^the smoothing length h = {h:g} must be positive and at most half "
+                                             r"the box side 6$"):
+            particle_fields(x, v, 1.0, [0, 0], [8, 6], h)
+
+
 def test_grid_fields_grid_and_dimension_errors():
     x = np.array([[1.0, 1.0]])
     assert grid_fields(x, np.zeros((1, 2)), 1.0, [0, 0], [8, 8], 1, 2.0)["rho"].shape == (1, 1)
@@ -178,6 +200,12 @@ def test_entropy_series_integer_columns_and_a_shifted_box(tmp_path):
 
 
 # ---------------------------------------------------------------- interpenetration
+
+
+def test_interpenetration_cells_start_at_lo():
+    # box [0.5, 4.5) x [0, 2), h = 2: cells [0.5, 2.5) and [2.5, 4.5); each holds one label
+    x = np.array([[1.0, 1.0], [2.0, 1.0], [3.0, 1.0], [4.0, 1.0]])
+    assert interpenetration(x, [1, 1, 2, 2], [0.5, 0.0], [4.5, 2.0], 2.0) == 0.0
 
 
 def test_interpenetration_on_a_shifted_box():
@@ -296,6 +324,11 @@ def test_growth_rate_r2_of_a_short_span():
 
 
 def test_plateau_window_and_partition_messages(tmp_path):
+    with pytest.raises(ReadError, match="^the trajectory holds no frame$"):
+        from twoview.analysis.frames import pick_frames
+        pick_frames(np.array([]))
+    with pytest.raises(InputError, match="^times must be a non-empty list of finite numbers$"):
+        pick_frames(np.array([0.0, 1.0]), [])
     with pytest.raises(InputError, match="^a plateau needs at least one row$"):
         plateau_window(np.array([]))
     with pytest.raises(ReadError, match="^thermo.csv has no rows$"):

@@ -116,8 +116,9 @@ def test_dump_geometry_reads_the_first_frame(tmp_path):
 
 def test_dump_geometry_refusals(tmp_path):
     empty = write_run(tmp_path / "empty", [])
-    with pytest.raises(ReadError, match="holds no frame"):
+    with pytest.raises(ReadError) as err:
         dump_geometry(empty / "traj.dump")
+    assert str(err.value) == f"trajectory {str(empty / 'traj.dump')!r} holds no frame"
     walls = write_run(tmp_path / "walls", [(0, [1], [1], [[0.5, 0.5]])], periodic=(True, False, False))
     with pytest.raises(InputError, match="needs a box periodic in x and y"):
         dump_geometry(walls / "traj.dump")
@@ -174,3 +175,14 @@ def test_stream_frames_adds_back_the_lower_bound(tmp_path):
     (run / "summary.json").write_text(json.dumps({"dt": 1.0}))
     (_, _, x, _), = stream_frames(run)
     np.testing.assert_allclose(x, [[-2.0, 11.0]], atol=1e-5)
+
+
+def test_stream_frames_needs_velocities(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "traj.dump").write_text("ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n1\nITEM: BOX BOUNDS pp pp pp\n"
+                                   "0 4\n0 4\n-0.5 0.5\nITEM: ATOMS id type x y z\n1 1 1.0 2.0 0.0\n")
+    (run / "summary.json").write_text(json.dumps({"dt": 1.0}))
+    with pytest.raises(ReadError) as err:
+        list(stream_frames(run))
+    assert str(err.value) == f"{run / 'traj.dump'}: frame 0 has no velocities (vx vy vz columns)"

@@ -58,10 +58,10 @@ def test_interpenetration_series_weights_by_the_summary_masses(tmp_path):
     assert interpenetration_series(plain, 2.0)["interpenetration"][0] == pytest.approx(0.5, rel=1e-14)
 
 
-def test_interpenetration_series_of_an_empty_dump(tmp_path):
+def test_interpenetration_series_of_an_empty_dump_is_refused(tmp_path):
     run = write_run(tmp_path / "run", [])
-    s = interpenetration_series(run, 1.0)
-    assert s["time"].size == 0 and s["interpenetration"].size == 0 and s["last_frame"] is None
+    with pytest.raises(ReadError, match="holds no frame"):
+        interpenetration_series(run, 1.0)
 
 
 def test_snapshots_picks_the_nearest_frame_to_each_time(tmp_path):

@@ -286,12 +286,13 @@ def cmd_show(args) -> int:
 
 
 def cmd_deck(args) -> int:
+    check_output_dir(args.out)
     scene, notes = prepare(load_scene(args.scene, args.sets, _overrides(args)), "lammps", _fixed(args))
-    _notes(notes)
     deck = write_deck(scene)
     with staged(args.out) as stage:
         deck.write(stage)
         (stage / "scene.toml").write_text(scene_to_toml(scene))
+    _notes(notes)
     print(f"wrote {args.out}/in.lmp and data.lmp; run with:  cd {args.out} && lmp -in in.lmp")
     return 0
 

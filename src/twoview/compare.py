@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, ReadError
 from .plotting import comparison_figure
-from .rundir import read_summary, read_thermo, staged, write_json
+from .rundir import read_summary, read_thermo, require_keys, staged, write_json
 from .space import minimum_image
 from .trajio import VECTOR_COLUMNS, iter_frames
 
@@ -55,11 +55,18 @@ def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
     """Return (comparison record, series) for two run directories of the same scene (or, with
     ``same_scene=False``, of two scenes with the same particles, e.g. SPAM against its MD isomorph)."""
     dir_a, dir_b = Path(dir_a), Path(dir_b)
-    sa, sb = read_summary(dir_a), read_summary(dir_b)
+    keys = ("scene", "n_particles", "engine", "integrator", "steps", "status", "energy")
+    sa, sb = (require_keys(read_summary(d), keys, d) for d in (dir_a, dir_b))
+    for d, s in ((dir_a, sa), (dir_b, sb)):
+        if not isinstance(s["energy"], dict) or not isinstance(s["energy"].get("scale", 1.0), (int, float, type(None))):
+            raise ReadError(f"{d / 'summary.json'}: energy is not an energy record")
     if (same_scene and sa["scene"] != sb["scene"]) or sa["n_particles"] != sb["n_particles"]:
         raise InputError(f"the runs are of different scenes: {sa['scene']} ({sa['n_particles']} particles) "
                          f"and {sb['scene']} ({sb['n_particles']} particles)")
     ta, tb = read_thermo(dir_a), read_thermo(dir_b)
+    for d, t in ((dir_a, ta), (dir_b, tb)):
+        if len(t["step"]) == 0:
+            raise ReadError(f"{d / 'thermo.csv'} holds no rows")
     ka = np.array([_key(s, sa["dt"]) for s in ta["step"]])
     kb = np.array([_key(s, sb["dt"]) for s in tb["step"]])
     common, ia, ib = np.intersect1d(ka, kb, return_indices=True)
@@ -87,6 +94,11 @@ def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
     }
     if not rows:
         raise InputError("the two runs have no trajectory frame at a common time")
+    if not (np.all(np.isfinite(dx)) and np.all(np.isfinite(dv)) and np.all(np.isfinite(de))):
+        bad = [name for name, s in (("a", sa), ("b", sb)) if s["status"] != "ok"]
+        raise InputError("the runs hold non-finite positions, velocities or energies"
+                         + (f" (run {' and '.join(bad)} ended {'/'.join({sa['status'], sb['status']} - {'ok'})})"
+                            if bad else "") + ": there is no difference to report")
     return record, series
 
 

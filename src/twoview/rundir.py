@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import platform
 import shutil
@@ -30,10 +31,17 @@ RUN_FILES = ("summary.json", "thermo.csv", "traj.dump", "scene.toml")
 
 def check_output_dir(path: str | Path) -> Path:
     """Refuse an output directory that already holds files; return it as a Path."""
+    if not str(path).strip():
+        raise InputError("the output path is empty")
     path = Path(path)
-    if path.exists() and not path.is_dir():
+    try:
+        exists, is_dir = path.exists(), path.is_dir()
+        full = is_dir and any(path.iterdir())
+    except OSError as err:
+        raise InputError(f"cannot use output path {str(path)[:80]!r}: {err.strerror or err}") from None
+    if exists and not is_dir:
         raise InputError(f"output path {str(path)!r} exists and is not a directory")
-    if path.is_dir() and any(path.iterdir()):
+    if full:
         what = "another run" if (path / "summary.json").exists() else "files"
         raise InputError(f"output directory {str(path)!r} already holds {what}; choose a new -o or remove it")
     return path
@@ -256,13 +264,37 @@ def thermo_last_step(run_dir: str | Path) -> int:
 
 
 def read_summary(run_dir: str | Path) -> dict:
+    """summary.json as a dict, with ``dt`` (a positive finite number); ``n_particles`` and ``steps`` are
+    checked where present (whole numbers), so that readers may use them as they are."""
     path = Path(run_dir) / "summary.json"
     if not path.is_file():
         raise ReadError(f"{str(run_dir)!r} is not a run directory: it has no summary.json")
     try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError as err:
+        data = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise ReadError(f"{path} is not valid JSON: {err}") from None
+    except OSError as err:
+        raise ReadError(f"{path} cannot be read: {err.strerror or err}") from None
+    if not isinstance(data, dict):
+        raise ReadError(f"{path} is not a run summary (a JSON object)")
+    if "dt" not in data:
+        raise ReadError(f"{path} lacks dt: not the summary of a twoview run")
+    if not (isinstance(data["dt"], (int, float)) and not isinstance(data["dt"], bool)
+                             and math.isfinite(data["dt"]) and data["dt"] > 0):
+        raise ReadError(f"{path}: dt = {data['dt']!r} is not a positive number")
+    for key in ("n_particles", "steps"):
+        if key in data and not (isinstance(data[key], int) and not isinstance(data[key], bool) and data[key] >= 0):
+            raise ReadError(f"{path}: {key} = {data[key]!r} is not a whole number")
+    return data
+
+
+def require_keys(summary: dict, keys, run_dir) -> dict:
+    """``summary`` itself, or ReadError naming the keys of a run summary it lacks."""
+    missing = [k for k in keys if k not in summary]
+    if missing:
+        raise ReadError(f"{Path(run_dir) / 'summary.json'} lacks {', '.join(missing)}: not the summary of a "
+                        "complete twoview run")
+    return summary
 
 
 def energy_record(thermo: dict) -> dict:

@@ -62,6 +62,7 @@ def stream_frames(run_dir: str | Path, frames=None, every: int = 1):
     dt = float(read_summary(run_dir)["dt"])
     path = run_dir / "traj.dump"
     geo = dump_geometry(path)
+    frame_steps(path)  # a frame cut off (a killed run) is refused here, before MDAnalysis reads past it
     u = open_universe(path, dt)
     order = np.argsort(u.atoms.ids, kind="stable")
     lo = geo["lo"][:2]

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import ReadError
 from ..rundir import read_summary
 from ..trajio import iter_frames
 from .frames import run_masses
@@ -49,4 +50,6 @@ def interpenetration_series(run_dir, h: float) -> dict:
         t.append(fr.step * dt)
         values.append(interpenetration(fr.x[:, :2], fr.types, fr.lo[:2], fr.hi[:2], h, masses))
         last = fr
+    if last is None:
+        raise ReadError(f"trajectory {str(run_dir / 'traj.dump')!r} holds no frame")
     return {"time": np.array(t), "interpenetration": np.array(values), "last_frame": last}

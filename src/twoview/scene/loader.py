@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..resources import BYTES_PER_PARTICLE, check_memory
 from ..safe_text import check_name, check_title
 from .builder import SceneBuilder
 from .model import LammpsOptions, Outputs, RunControl, Scene
@@ -34,8 +35,9 @@ COMMON: dict[str, tuple[str, Param]] = {
     "dt": ("run", Param(float, "timestep", gt=0)),
     "time": ("run", Param(float, "duration (steps = round(time/dt))", gt=0)),
     "steps": ("run", Param(int, "number of steps", ge=1)),
-    "thermo_every": ("output", Param(int, "thermo.csv row every N steps", ge=1)),
-    "dump_every": ("output", Param(int, "traj.dump frame every N steps", ge=1)),
+    # output intervals: at most LAMMPS's int (an interval above the run's steps gives its first and last only)
+    "thermo_every": ("output", Param(int, "thermo.csv row every N steps", ge=1, le=2**31 - 1)),
+    "dump_every": ("output", Param(int, "traj.dump frame every N steps", ge=1, le=2**31 - 1)),
 }
 LAMMPS_OPTIONS: dict[str, Param] = {
     "potential": Param(str, "LAMMPS representation of pair potentials and bonds", choices=("exact", "table")),
@@ -151,16 +153,24 @@ def resolve(builder: SceneBuilder, default_name: str, data: dict, path: Path, se
             raise InputError(f"{where} must set {need} in [run]")
     if "steps" in typed:
         steps = typed["steps"]
-    elif "time" in typed:
-        steps = round(typed["time"] / typed["dt"])
+    else:
+        if "time" in typed:
+            horizon, what = typed["time"], "time"
+        elif builder.default_time(params) is not None:
+            horizon, what = builder.default_time(params), "the scene's duration"
+        else:
+            raise InputError(f"{where} must set time or steps in [run]")
+        ratio = horizon / typed["dt"]
+        if not ratio <= MAX_STEPS:  # also inf and nan
+            raise InputError(f"{what} = {horizon:g} at dt = {typed['dt']:g} is more than the accepted "
+                             f"{MAX_STEPS} steps")
+        steps = round(ratio) if what == "time" else max(1, round(ratio))
         if steps < 1:
             raise InputError(f"time = {typed['time']:g} is shorter than one step of dt = {typed['dt']:g}")
-    elif builder.default_time(params) is not None:
-        steps = max(1, round(builder.default_time(params) / typed["dt"]))
-    else:
-        raise InputError(f"{where} must set time or steps in [run]")
     if steps > MAX_STEPS or not math.isfinite(steps * typed["dt"]):
         raise InputError(f"steps = {steps} is more than the accepted {MAX_STEPS}")
+    if "n" in params and isinstance(params["n"], int):
+        check_memory(f"n = {params['n']}", params["n"] * BYTES_PER_PARTICLE)
 
     built = builder.build(params)
     return Scene(

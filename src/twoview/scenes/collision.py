@@ -23,7 +23,7 @@ from ..space import minimum_image
 PARAMETERS = {
     "n": Param(int, "number of particles, 1 or 2", ge=1, le=2),
     "potential": Param(str, "pair potential", choices=("lucy", "poly8")),
-    "h": Param(float, "range of Lucy's potential", gt=0),
+    "h": Param(float, "range of Lucy's potential", ge=1e-3),
     "separation": Param(float, "initial distance between the two particles", ge=0),
     "speed": Param(float, "initial relative speed (approaching)", ge=0),
     "box": Param(float, "side of the periodic square box", gt=0),

@@ -97,7 +97,7 @@ class FreeExpansionBuilder(SceneBuilder):
     description = "2D Lucy fluid expanding from one square of a 2x2 periodic cell (Hoover 2007, section III, Figs. 5-7)"
     parameters = {
         "n": Param(int, "number of particles (a perfect square; the paper: 16384)", ge=4, check=_square),
-        "h": Param(float, "range of Lucy's potential", gt=0),
+        "h": Param(float, "range of Lucy's potential", ge=1e-3),
         "rho0": Param(float, "initial density of the filled square", gt=0),
         "energy_per_particle": Param(float, "E/N of the initial state", gt=0),
         "seed": Param(int, "random seed of the compensating velocities", ge=0),

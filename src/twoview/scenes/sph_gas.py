@@ -26,7 +26,7 @@ from .free_expansion import _square
 
 PARAMETERS = {
     "n": Param(int, "number of particles (a perfect square; spacing 1)", ge=16, check=_square),
-    "h": Param(float, "kernel range (the LAMMPS pair cutoff)", gt=0),
+    "h": Param(float, "kernel range (the LAMMPS pair cutoff)", ge=1e-3),
     "rho0": Param(float, "initial density (= particle mass at spacing 1)", gt=0),
     "e0": Param(float, "internal energy per unit mass", gt=0),
     "blast": Param(float, "energy factor inside the hot disc", ge=1),

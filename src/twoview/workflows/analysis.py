@@ -24,6 +24,7 @@ from ..analysis.fields import fields_at_times
 from ..analysis.partition import energy_partition
 from ..errors import InputError
 from ..plotting_fields import entropy_figure, field_panels_figure, fig6_figure, partition_figure
+from ..resources import check_memory
 from ..rundir import read_summary, staged, write_json
 
 FIELD_KEYS = ("rho", "vx", "vy", "ke", "temperature")
@@ -48,6 +49,9 @@ def fields_workflow(run_dir, out_dir, grid: int = 64, times=None, h: float = 3.0
     Returns the fields.json record.
     """
     run_dir = Path(run_dir)
+    n_times = 5 if times is None else len(times)
+    # six (G, G) float64 fields per time, the five pair sums and the figures' copies: ~ 200 bytes a point
+    check_memory(f"--grid {grid}", 200.0 * grid * grid * max(n_times, 1))
     with staged(out_dir) as stage:
         summary = read_summary(run_dir)
         f = fields_at_times(run_dir, grid, times, h)

@@ -17,7 +17,6 @@ from twoview.rundir import drop_repeated_thermo_rows, output_problems, read_ther
 from twoview.scene.loader import scene_to_toml
 from twoview.scenes import load_scene
 from twoview.trajio import iter_frames, write_frame
-from twoview.workflows.collect import collect
 from twoview.workflows.run import run_scene
 
 
@@ -181,3 +180,10 @@ def test_bond_only_deck_gives_the_same_energy_with_the_openmp_suffix(tmp_path):
     e = rows["plain"]["etotal"]
     assert rows["omp"]["step"].tolist() == rows["plain"]["step"].tolist()
     assert np.max(np.abs(rows["omp"]["etotal"] - e)) <= 1e-12 * abs(e[0])
+
+
+def test_a_long_chain_deck_runs(tmp_path):
+    # a chain of 65536 lies on a line of a 65536 x 65536 box: the pair_style zero of bond-only decks must not
+    # ask LAMMPS for (65536 / 0.65)^2 neighbour bins (it refuses more than its int holds)
+    scene = load_scene("chain", ["n=65536"], {"integrator": "verlet", "dt": 0.04, "steps": 2})
+    assert run_scene(scene, tmp_path / "lmp", "lammps", progress=False)["status"] == "ok"

@@ -173,9 +173,12 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
         setup += [f"pair_style zero {num(_max_bond_length(scene))}   # no pair force (see above)",
                   "pair_coeff * *",
                   f"comm_modify cutoff {num(2.0 * _max_bond_length(scene) + 0.3)}"]
+        # a chain of N lies on a line of a N x N box: bins no smaller than 1/2048 of the box keep their number
+        # within LAMMPS's int (its default, half of cutoff + skin, gives N^2 bins)
+        binsize = max(0.5 * (_max_bond_length(scene) + skin), float(np.max(hi - lo)) / 2048.0)
     setup += [
         f"neighbor {num(skin)} bin",
-        "neigh_modify every 1 delay 0 check yes",
+        "neigh_modify every 1 delay 0 check yes" + (f" binsize {num(binsize)}" if bonds and not pairs else ""),
         f"timestep {num(scene.run.dt)}",
         "fix twv_nve all nve",
     ]

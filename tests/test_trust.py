@@ -1,6 +1,7 @@
 """A status that never lies: incomplete outputs are never ``ok``, a killed deck collects as ``interrupted``,
 blow-ups under mpiexec are ``unstable``, and the outputs say what the run did (dump flags, one row per step)."""
 
+import hashlib
 import json
 import os
 import signal
@@ -187,3 +188,56 @@ def test_a_long_chain_deck_runs(tmp_path):
     # ask LAMMPS for (65536 / 0.65)^2 neighbour bins (it refuses more than its int holds)
     scene = load_scene("chain", ["n=65536"], {"integrator": "verlet", "dt": 0.04, "steps": 2})
     assert run_scene(scene, tmp_path / "lmp", "lammps", progress=False)["status"] == "ok"
+
+
+# ---------------------------------------------------------------- provenance and twoview check
+
+
+def test_summary_records_provenance_and_every_file(tmp_path):
+    scene = load_scene("chain", [], {"integrator": "verlet", "dt": 0.04, "time": 4.0})
+    s = run_scene(scene, tmp_path / "r", "lammps", progress=False)
+    prov = s["provenance"]
+    assert prov["utc"].endswith("+00:00") and prov["twoview"] and prov["host"]
+    assert prov["inputs"]["scene.toml"] == hashlib.sha256((tmp_path / "r" / "scene.toml").read_bytes()).hexdigest()
+    assert sorted(s["files"]) == ["data.lmp", "in.lmp", "log.lammps", "scene.toml", "thermo.csv", "traj.dump"]
+    for name, rec in s["files"].items():
+        body = (tmp_path / "r" / name).read_bytes()
+        assert rec == {"sha256": hashlib.sha256(body).hexdigest(), "bytes": len(body)}
+
+
+def check(run_dir):
+    return twoview("check", str(run_dir))
+
+
+def test_check_verifies_a_run_and_names_each_problem(tmp_path):
+    run = tmp_path / "r"
+    run_scene(load_scene("chain", [], {"integrator": "verlet", "dt": 0.04, "time": 4.0}), run, "reference",
+              progress=False)
+    r = check(run)
+    assert r.returncode == 0 and r.stdout.startswith(f"{run}: verified; status ok, 100 of 100 steps, 3 files")
+    text = (run / "traj.dump").read_text()
+    (run / "traj.dump").write_text(text.replace("ITEM: TIMESTEP", "ITEM: TIMESTEP", 1)[:-30])  # cut the end
+    (run / "notes.txt").write_text("mine")
+    (run / "scene.toml").unlink()
+    r = check(run)
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 1
+    assert f"twoview: check: {run}: traj.dump has {len(text) - 30} bytes, not the {len(text)} recorded" in lines
+    assert f"twoview: check: {run}: scene.toml is missing" in lines
+    assert f"twoview: check: {run}: files not written by the run: notes.txt" in lines
+    assert f"twoview: check: {run}: the last line of traj.dump is cut off" in lines
+
+
+def test_check_of_an_edited_file_of_the_same_size(tmp_path):
+    run = tmp_path / "r"
+    run_scene(load_scene("chain", [], {"integrator": "verlet", "dt": 0.04, "time": 4.0}), run, "reference",
+              progress=False)
+    text = (run / "thermo.csv").read_text()
+    (run / "thermo.csv").write_text(text.replace("0,0,", "0,1,", 1) if "0,0," in text else text[:-2] + "9\n")
+    r = check(run)
+    assert r.returncode == 1 and f"{run}: thermo.csv differs from the run's (sha256)" in r.stderr
+
+
+def test_check_of_something_that_is_not_a_run(tmp_path):
+    r = check(tmp_path)
+    assert r.returncode == 2 and r.stderr.startswith("twoview: error: ") and len(r.stderr.splitlines()) == 1

@@ -21,6 +21,7 @@ from .rundir import check_output_dir, staged
 from .scene.loader import scene_to_toml
 from .scenes import builtin_scenes, load_scene
 from .workflows.analysis import entropy_workflow, fields_workflow, partition_workflow, run_h
+from .workflows.check import check_run
 from .workflows.collect import collect
 from .workflows.column import column_workflow
 from .workflows.interpenetration import interpenetration_workflow
@@ -142,6 +143,13 @@ def build_parser() -> Parser:
     p = sub.add_parser("collect", help="add summary.json to a deck run by bare lmp",
                        description="Make a run directory written by `twoview deck` and run with `lmp -in in.lmp` "
                        "(or mpiexec) complete, by adding summary.json.")
+    p.add_argument("run_dir", metavar="DIR")
+
+    p = sub.add_parser("check", help="verify a run directory against its summary.json",
+                       description="Verify a run directory: every file listed in summary.json present with its "
+                       "recorded size and sha256, no file added, every thermo.csv row and traj.dump frame of the "
+                       "recorded steps, LAMMPS's closing log line, and a status that agrees with them. Exit code 0 "
+                       "when all holds, 1 with one line per problem otherwise, 2 if DIR is not a run directory.")
     p.add_argument("run_dir", metavar="DIR")
 
     p = sub.add_parser("compare", help="compare two runs of one scene",
@@ -337,6 +345,16 @@ def cmd_collect(args) -> int:
     return _status_exit(s)
 
 
+def cmd_check(args) -> int:
+    s, problems = check_run(args.run_dir)
+    for p in problems:
+        print(f"twoview: check: {args.run_dir}: {p}", file=sys.stderr)
+    n = len(s.get("files") or {})
+    print(f"{args.run_dir}: {'verified' if not problems else f'{len(problems)} problem(s)'}; status {s['status']}, "
+          f"{s.get('steps_completed')} of {s['steps']} steps, {n} files listed")
+    return 0 if not problems else 1
+
+
 def cmd_compare(args) -> int:
     out = args.out or f"comparison-{Path(args.dir_a).name}-vs-{Path(args.dir_b).name}"
     r = compare_to_dir(args.dir_a, args.dir_b, out)
@@ -459,6 +477,7 @@ def cmd_column(args) -> int:
 
 
 COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
+            "check": cmd_check,
             "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate, "fields": cmd_fields,
             "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration, "column": cmd_column}
 

@@ -10,11 +10,15 @@ never leaves a half-written directory under the requested name.
 from __future__ import annotations
 
 import contextlib
+import datetime
+import hashlib
 import json
 import math
 import os
 import platform
 import shutil
+import subprocess
+import sys
 from importlib import metadata
 from pathlib import Path
 
@@ -212,6 +216,8 @@ def output_problems(run_dir: str | Path, steps: int, thermo_every: int, dump_eve
     except ReadError as err:
         problems.append(str(err))
     else:
+        if frames.size and not _tail(run_dir / "traj.dump", 1).endswith("\n"):
+            problems.append("the last line of traj.dump is cut off")
         frames = frames[np.concatenate([[True], frames[1:] > np.maximum.accumulate(frames[:-1])])] \
             if frames.size else frames
         want = output_steps(steps, dump_every)
@@ -328,6 +334,48 @@ def versions(lammps_version: str | None = None) -> dict:
         except metadata.PackageNotFoundError:
             lammps_version = None
     out["lammps"] = lammps_version
+    return out
+
+
+def _git_commit() -> str | None:
+    """The commit of the source tree twoview runs from, when it is a git checkout (else None)."""
+    src = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "-C", str(src), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if out.returncode != 0:
+        return None
+    dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True, timeout=5, stdin=subprocess.DEVNULL)
+    return out.stdout.strip() + ("-modified" if dirty.returncode == 0 and dirty.stdout.strip() else "")
+
+
+def sha256_of(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def provenance(inputs: dict | None = None) -> dict:
+    """Where and how a run was made: UTC time, command line, host, twoview's version and git commit, and the
+    sha256 of each input (name -> path)."""
+    return {"utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "command": [str(a) for a in sys.argv], "host": platform.node(), "twoview": __version__,
+            "git_commit": _git_commit(),
+            "inputs": {name: sha256_of(Path(p)) for name, p in (inputs or {}).items() if Path(p).is_file()}}
+
+
+def file_hashes(folder: Path, skip=("summary.json",)) -> dict:
+    """{relative path: {sha256, bytes}} of every file under ``folder`` but ``skip``."""
+    out = {}
+    for p in sorted(Path(folder).rglob("*")):
+        rel = str(p.relative_to(folder))
+        if p.is_file() and rel not in skip:
+            out[rel] = {"sha256": sha256_of(p), "bytes": p.stat().st_size}
     return out
 
 

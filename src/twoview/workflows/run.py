@@ -19,8 +19,8 @@ import numpy as np
 from ..engines import get_engine
 from ..errors import EngineError, InputError
 from ..monitor import energy_warning
-from ..rundir import (THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, output_problems, read_thermo, staged,
-                      versions, write_json)
+from ..rundir import (THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, file_hashes, output_problems,
+                      provenance, read_thermo, staged, versions, write_json)
 from ..scene.loader import scene_to_toml
 from ..scenes import get_builder
 from ..trajio import last_frame
@@ -126,5 +126,7 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
         summary["lammps_options"] = dict(vars(scene.lammps))
     if extra:
         summary.update(extra)
+    summary["provenance"] = provenance({"scene.toml": stage / "scene.toml"})
+    summary["files"] = file_hashes(stage)  # what `twoview check` verifies
     write_json(stage / "summary.json", summary)
     return summary

@@ -13,9 +13,16 @@ import pytest
 LONG = ["--integrator", "verlet", "--dt", "0.01", "--time", "1e5"]  # 10^7 steps: minutes, never finishes here
 
 
+def _as_from_a_terminal():
+    # a process started with SIGINT ignored (a background job of a script, a test runner) keeps ignoring it,
+    # as Python and the shell convention have it; a terminal's foreground job has the default action
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start(*args, cwd):
     return subprocess.Popen([sys.executable, "-m", "twoview", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL)
+                            stderr=subprocess.PIPE, text=True, stdin=subprocess.DEVNULL,
+                            preexec_fn=_as_from_a_terminal)
 
 
 def wait_for(cond, timeout=60.0):

@@ -25,7 +25,7 @@ from .workflows.check import check_run
 from .workflows.collect import collect
 from .workflows.column import column_workflow
 from .workflows.interpenetration import interpenetration_workflow
-from .workflows.run import prepare, run_scene
+from .workflows.run import prepare, resume_run, run_scene
 from .workflows.scaling_study import run_scaling_study
 from .workflows.size_study import DEFAULT_SIZES, run_size_study
 from .workflows.stability_study import run_stability_study
@@ -138,12 +138,21 @@ def build_parser() -> Parser:
                    help="MPI ranks for the lammps engine (runs `mpiexec -np N lmp -in in.lmp`); at most the "
                         "number of cores unless --oversubscribe")
     p.add_argument("--oversubscribe", action="store_true", help="allow --np above the number of cores")
+    p.add_argument("--checkpoint-every", type=_positive_int, metavar="N", default=0,
+                   help="write a checkpoint every N steps (reference engine); a run stopped by Ctrl-C, SIGTERM or "
+                        "SIGKILL then continues with `twoview resume DIR`, to the same result bit for bit")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="new directory to write")
 
     p = sub.add_parser("collect", help="add summary.json to a deck run by bare lmp",
                        description="Make a run directory written by `twoview deck` and run with `lmp -in in.lmp` "
                        "(or mpiexec) complete, by adding summary.json.")
     p.add_argument("run_dir", metavar="DIR")
+
+    p = sub.add_parser("resume", help="continue a stopped run that wrote checkpoints",
+                       description="Continue a run started with --checkpoint-every and stopped by Ctrl-C, SIGTERM "
+                       "or SIGKILL, from its last checkpoint, into the DIR it was started for. The outputs equal "
+                       "those of the uninterrupted run, bit for bit (reference engine).")
+    p.add_argument("out", metavar="DIR", help="the -o of the stopped run")
 
     p = sub.add_parser("check", help="verify a run directory against its summary.json",
                        description="Verify a run directory: every file listed in summary.json present with its "
@@ -314,14 +323,40 @@ def cmd_run(args) -> int:
                          "add --oversubscribe to run them anyway")
     check_output_dir(args.out)
     scene = load_scene(args.scene, args.sets, _overrides(args))
-    s = run_scene(scene, args.out, args.engine, ranks=args.np, progress=not args.quiet, fixed=_fixed(args))
+    try:
+        s = run_scene(scene, args.out, args.engine, ranks=args.np, progress=not args.quiet, fixed=_fixed(args),
+                      checkpoint_every=args.checkpoint_every)
+    except KeyboardInterrupt as err:
+        if args.checkpoint_every:
+            raise Resumable(args.out) from err
+        raise
+    return _report_run(args.out, s)
+
+
+class Resumable(KeyboardInterrupt):
+    """A run with checkpoints was stopped: it can be continued."""
+
+    def __init__(self, out):
+        super().__init__(out)
+        self.out = out
+
+
+def cmd_resume(args) -> int:
+    try:
+        s = resume_run(args.out, progress=not args.quiet)
+    except KeyboardInterrupt as err:
+        raise Resumable(args.out) from err
+    return _report_run(args.out, s)
+
+
+def _report_run(out, s) -> int:
     _notes(s.get("notes"))
     e = s["energy"]
     fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
     print(f"{s['scene']} on {s['engine']}/{s['integrator']}: {s['steps_completed']} of {s['steps']} steps of "
           f"dt = {s['dt']:g} in {fmt(s['wall_seconds'], '.3g')} s; energy error final "
           f"{fmt(e['final_rel_error'], '.3e')}, max {fmt(e['max_abs_rel_error'], '.3e')}; status {s['status']} "
-          f"-> {args.out}")
+          f"-> {out}")
     return _status_exit(s)
 
 
@@ -477,7 +512,7 @@ def cmd_column(args) -> int:
 
 
 COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
-            "check": cmd_check,
+            "check": cmd_check, "resume": cmd_resume,
             "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate, "fields": cmd_fields,
             "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration, "column": cmd_column}
 
@@ -500,9 +535,13 @@ def main(argv=None) -> int:
         print(f"twoview: error: {err}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt as err:
-        what = "terminated (SIGTERM)" if isinstance(err, Terminated) else "interrupted"
-        print(f"twoview: {what}; nothing was written under the output name", file=sys.stderr)
-        return 143 if isinstance(err, Terminated) else 130
+        cause = err.__context__ if isinstance(err, Resumable) else err
+        what = "terminated (SIGTERM)" if isinstance(cause, Terminated) else "interrupted"
+        if isinstance(err, Resumable):
+            print(f"twoview: {what}; continue the run with: twoview resume {err.out}", file=sys.stderr)
+        else:
+            print(f"twoview: {what}; nothing was written under the output name", file=sys.stderr)
+        return 143 if isinstance(cause, Terminated) else 130
 
 
 if __name__ == "__main__":

@@ -89,16 +89,33 @@ def _take_lock(lock: Path, target: Path) -> None:
         break
     for old in target.parent.glob(f".{target.name}.partial-*"):
         pid = _pid_of(old.name)
-        if pid is not None and not _alive(pid):
+        if pid is not None and not _alive(pid) and not (old / "resume.json").is_file():
             shutil.rmtree(old, ignore_errors=True)
 
 
+RESUME_FILES = ("checkpoint.npz", ".checkpoint.npz.tmp", "resume.json")  # removed when a run completes
+
+
+def resumable_stages(path: str | Path) -> list[Path]:
+    """Staging folders of runs to ``path`` that died or were stopped with a checkpoint to continue from."""
+    path = Path(path).resolve()
+    out = []
+    for old in sorted(path.parent.glob(f".{path.name}.partial-*")):
+        pid = _pid_of(old.name)
+        if (old / "resume.json").is_file() and (pid is None or pid == os.getpid() or not _alive(pid)):
+            out.append(old)
+    return out
+
+
 @contextlib.contextmanager
-def staged(path: str | Path):
+def staged(path: str | Path, resumable: bool = False, adopt: Path | None = None):
     """Yield a fresh staging folder; on success move it to ``path``, on failure remove it.
 
     A lock file ``.NAME.lock`` beside the target makes a second run to the same output refuse at once; staging
-    folders ``.NAME.partial-PID`` of runs that died (SIGKILL) are removed when the next run takes the lock."""
+    folders ``.NAME.partial-PID`` of runs that died (SIGKILL) are removed when the next run takes the lock,
+    unless they can be resumed (they hold resume.json): then a new run refuses and names ``twoview resume``.
+    ``resumable``: on Ctrl-C or SIGTERM keep the staging folder (its checkpoint continues the run).
+    ``adopt``: continue in that existing staging folder (``twoview resume``), renamed for this process."""
     path = check_output_dir(path).resolve()
     lock = path.parent / f".{path.name}.lock"
     stage = path.parent / f".{path.name}.partial-{os.getpid()}"
@@ -108,17 +125,31 @@ def staged(path: str | Path):
     except OSError as err:
         raise InputError(f"cannot write {str(path)!r}: {err.strerror or err}") from None
     try:
+        left = [d for d in resumable_stages(path) if d != adopt]
+        if left:
+            raise InputError(f"a stopped run to {str(path)!r} can be continued: `twoview resume {path}` "
+                             f"(or remove {left[0].name} to start afresh)")
         try:
-            if stage.exists():
-                shutil.rmtree(stage)
-            stage.mkdir()
+            if adopt is not None:
+                if adopt != stage:
+                    adopt.rename(stage)
+            else:
+                if stage.exists():
+                    shutil.rmtree(stage)
+                stage.mkdir()
         except OSError as err:
             raise InputError(f"cannot write {str(path)!r}: {err.strerror or err}") from None
         try:
             yield stage
+        except KeyboardInterrupt:
+            if not (resumable and (stage / "resume.json").is_file()):
+                shutil.rmtree(stage, ignore_errors=True)
+            raise
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)
             raise
+        for name in RESUME_FILES:
+            (stage / name).unlink(missing_ok=True)
         check_output_dir(path)
         if path.exists():
             path.rmdir()

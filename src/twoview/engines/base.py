@@ -61,8 +61,13 @@ class Engine:
         if reasons:
             raise EngineUnavailable(f"the {self.name} engine cannot run scene {scene.name}: " + "; ".join(reasons))
 
-    def run(self, scene: Scene, folder: Path, ranks: int = 1, progress: bool = True) -> RunResult:
-        """Run ``scene`` in the existing, empty ``folder``.  Raises EngineError if the engine itself failed."""
+    checkpoints: bool = False  # whether run() takes checkpoint_every and resume
+
+    def run(self, scene: Scene, folder: Path, ranks: int = 1, progress: bool = True, **checkpointing) -> RunResult:
+        """Run ``scene`` in the existing, empty ``folder``.  Raises EngineError if the engine itself failed.
+
+        An engine with ``checkpoints`` also takes ``checkpoint_every`` (steps; 0: none), writing what it needs
+        to continue into ``folder``, and ``resume=True``, continuing from the last checkpoint there."""
         raise NotImplementedError
 
     def seconds_per_step(self, scene: Scene, folder: Path, steps: int, ranks: int = 1) -> float:

@@ -12,17 +12,18 @@ The one path every run takes (``twoview run``, the studies, validation):
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
 from ..engines import get_engine
-from ..errors import EngineError, InputError
+from ..errors import EngineError, InputError, ReadError
 from ..monitor import energy_warning
-from ..rundir import (THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, file_hashes, output_problems,
-                      provenance, read_thermo, staged, versions, write_json)
+from ..rundir import (RESUME_FILES, THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, file_hashes,
+                      output_problems, provenance, read_thermo, resumable_stages, staged, versions, write_json)
 from ..scene.loader import scene_to_toml
-from ..scenes import get_builder
+from ..scenes import get_builder, load_scene
 from ..trajio import last_frame
 
 
@@ -35,27 +36,75 @@ def prepare(scene, engine: str, fixed=()):
 
 
 def run_scene(scene, out_dir, engine: str, ranks: int = 1, progress: bool = True, fixed=(),
-              analyses: bool = True) -> dict:
+              analyses: bool = True, checkpoint_every: int = 0) -> dict:
     """Run ``scene`` on ``engine`` into the new directory ``out_dir``; return the summary.
 
     ``fixed``: the run settings the user set explicitly (the engine's policy leaves them alone);
-    ``analyses``: make the scene's run-directory analyses after a run that ended ok."""
+    ``analyses``: make the scene's run-directory analyses after a run that ended ok;
+    ``checkpoint_every``: steps between checkpoints (0: none); a run stopped by Ctrl-C, SIGTERM or SIGKILL
+    then continues with :func:`resume_run` (``twoview resume``)."""
     eng = get_engine(engine)
     if ranks != 1 and ranks > eng.max_ranks:
         raise InputError(f"--np applies to the lammps engine only; the {engine} engine runs on one core")
+    if checkpoint_every and not eng.checkpoints:
+        raise InputError(f"checkpoints are not available on the {engine} engine; run without --checkpoint-every "
+                         "or on the reference engine")
     scene, notes = prepare(scene, engine, fixed)
-    with staged(out_dir) as stage:
-        result = eng.run(scene, stage, ranks=ranks, progress=progress)
-        extra = dict(result.extra)
-        if notes:
-            extra["notes"] = notes
-        summary = finish_run(scene, stage, engine=engine, wall_seconds=result.wall_seconds,
-                             force_evaluations=result.force_evaluations, status=result.status,
-                             message=result.message, lammps_version=result.lammps_version, extra=extra,
-                             analyses=analyses)
+    with staged(out_dir, resumable=bool(checkpoint_every)) as stage:
+        if checkpoint_every:
+            (stage / "scene.toml").write_text(scene_to_toml(scene))
+            write_json(stage / "resume.json", {"engine": engine, "ranks": ranks, "notes": notes,
+                                               "analyses": analyses, "checkpoint_every": checkpoint_every})
+        kwargs = {"checkpoint_every": checkpoint_every} if checkpoint_every else {}
+        result = eng.run(scene, stage, ranks=ranks, progress=progress, **kwargs)
+        summary = _finish(scene, stage, engine, result, notes, analyses,
+                          {"checkpoint_every": checkpoint_every} if checkpoint_every else {})
     if result.status == "error":
         raise EngineError(f"{result.message} (deck and log.lammps kept in {out_dir})")
     return summary
+
+
+def _finish(scene, stage, engine, result, notes, analyses, more) -> dict:
+    extra = dict(result.extra) | more
+    if notes:
+        extra["notes"] = notes
+    return finish_run(scene, stage, engine=engine, wall_seconds=result.wall_seconds,
+                      force_evaluations=result.force_evaluations, status=result.status, message=result.message,
+                      lammps_version=result.lammps_version, extra=extra, analyses=analyses)
+
+
+def resume_run(out_dir, progress: bool = True) -> dict:
+    """Continue a run to ``out_dir`` that was stopped (Ctrl-C, SIGTERM, SIGKILL) after it wrote a checkpoint;
+    return its summary.  The resumed run's outputs equal those of the uninterrupted run (reference engine:
+    bit for bit)."""
+    stages = resumable_stages(out_dir)
+    if not stages:
+        raise InputError(f"there is no stopped run to {str(out_dir)!r} to continue (only runs started with "
+                         "--checkpoint-every can be resumed)")
+    old = stages[-1]
+    try:
+        req = json.loads((old / "resume.json").read_text())
+        engine, every = str(req["engine"]), int(req["checkpoint_every"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ReadError(f"{old / 'resume.json'} cannot be read: {err}") from None
+    scene = load_scene(str(old / "scene.toml"))
+    eng = get_engine(engine)
+    with staged(out_dir, resumable=True, adopt=old) as stage:
+        has_checkpoint = (stage / "checkpoint.npz").is_file()
+        start = _checkpoint_step(stage) if has_checkpoint else 0
+        result = eng.run(scene, stage, ranks=int(req.get("ranks", 1)), progress=progress, checkpoint_every=every,
+                         resume=has_checkpoint)
+        summary = _finish(scene, stage, engine, result, req.get("notes") or [], bool(req.get("analyses", True)),
+                          {"checkpoint_every": every, "resumed_from_step": start})
+    return summary
+
+
+def _checkpoint_step(stage: Path) -> int:
+    try:
+        with np.load(stage / "checkpoint.npz") as z:
+            return int(z["step"])
+    except (OSError, ValueError, KeyError, EOFError) as err:
+        raise ReadError(f"{stage / 'checkpoint.npz'} cannot be read: {err}") from None
 
 
 def masses_by_type(particles) -> dict | None:
@@ -127,6 +176,6 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
     if extra:
         summary.update(extra)
     summary["provenance"] = provenance({"scene.toml": stage / "scene.toml"})
-    summary["files"] = file_hashes(stage)  # what `twoview check` verifies
+    summary["files"] = file_hashes(stage, skip=("summary.json", *RESUME_FILES))  # what `twoview check` verifies
     write_json(stage / "summary.json", summary)
     return summary

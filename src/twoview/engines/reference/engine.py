@@ -22,6 +22,7 @@ from ...scene.model import Box
 from ...space import wrap
 from ...trajio import write_frame
 from ..base import Engine, RunResult
+from . import checkpoint
 from .steppers import STEPPERS, kinetic_energy
 from .system import System
 from .terms import TERMS, SpamStateError, State
@@ -89,9 +90,12 @@ class ReferenceEngine(Engine):
                 reasons.append(f"no equation of state {s.eos!r}; accepted: {', '.join(EOS)}")
         return reasons
 
-    def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True) -> RunResult:
+    checkpoints = True
+
+    def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True, checkpoint_every: int = 0,
+            resume: bool = False) -> RunResult:
         self.check(scene)
-        return _time_loop(scene, Path(folder), progress)
+        return _time_loop(scene, Path(folder), progress, checkpoint_every, resume)
 
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
         """Seconds per step and per rate evaluation of the scene's integrator, without output."""
@@ -116,7 +120,7 @@ def _mass_factor(scene) -> np.ndarray:
     return 1.0 / m if scene.run.integrator == "rk4" else (0.5 * scene.run.dt) / m
 
 
-def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
+def _time_loop(scene, stage: Path, progress: bool, checkpoint_every: int = 0, resume: bool = False) -> RunResult:
     p = scene.particles
     system = System(scene)
     step_fn = STEPPERS[scene.run.integrator]
@@ -127,17 +131,37 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
     lo3, hi3, per3 = scene.box.embedded()
     box = scene.box
     m = p.masses
+    kin, release = scene.control("kinetic_control"), scene.control("lateral_release")
 
     def potential(s, r) -> float:
         """thermo's pe: the potential energy plus, for smooth particles, the internal energy sum m e."""
         return r.pe + float(np.sum(m * s.e)) if s.e is not None else r.pe
 
     t0 = time.perf_counter()
-    status, message, step = "ok", "", 0
+    status, message, step, first = "ok", "", 0, 1
     label = f"reference/{scene.run.integrator} {scene.name}" + (" (SPAM)" if system.smooth else "")
     bar = Progress(label, steps, progress)
-    with open(stage / "thermo.csv", "w") as th, open(stage / "traj.dump", "w") as dump:
-        th.write("step,time,ke,pe,etotal\n")
+    if resume:
+        c = checkpoint.load(stage)
+        first, s, r, w = c.step + 1, c.state, c.rates, c.watch
+        e0, scale, work = w["e0"], w["scale"], w["work"]
+        for name, size in (("thermo.csv", w["thermo_bytes"]), ("traj.dump", w["dump_bytes"])):
+            with open(stage / name, "r+b") as fh:  # what was written after the checkpoint goes
+                fh.truncate(int(size))
+        if w["released"]:
+            box = Box(lo=box.lo, hi=box.hi, periodic=(False, *box.periodic[1:]))
+            lo3, hi3, per3 = box.embedded()
+            system = System(scene, box)
+        system.evaluations = int(w["evaluations"])
+        for k, t in enumerate(system.terms):
+            if hasattr(t, "calls"):
+                t.calls, t.isolated_max = 1, int(w["isolated_max"])  # past the first call's checks
+            if k in c.lists:
+                checkpoint.restore_list(t.list, c.lists[k])
+    with open(stage / "thermo.csv", "a" if resume else "w") as th, \
+            open(stage / "traj.dump", "a" if resume else "w") as dump:
+        if not resume:
+            th.write("step,time,ke,pe,etotal\n")
 
         def emit(step, s, ke, pe, force_out=False):
             last = step == steps
@@ -148,17 +172,26 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
                 write_frame(dump, step, lo3, hi3, per3, p.ids, p.types, wrap(s.x, box.lo, box.lengths, box.periodic),
                             s.v, extra)
 
-        s = _initial_state(scene)
+        def save(step, s, r):
+            th.flush()
+            dump.flush()
+            watch = {"e0": e0, "scale": scale, "work": work, "evaluations": system.evaluations,
+                     "released": float(box.periodic != scene.box.periodic), "isolated_max": system.isolated_max,
+                     "thermo_bytes": th.tell(), "dump_bytes": dump.tell()}
+            lists = {k: checkpoint.list_state(t.list) for k, t in enumerate(system.terms) if hasattr(t, "list")}
+            checkpoint.Checkpoint(step, s, r, watch, {k: v for k, v in lists.items() if v is not None}).save(stage)
+
         try:
-            r = system.rates(s)
-            if r.rho is not None:
-                s.rho = r.rho
-            ke, pe = kinetic_energy(s.v, m), potential(s, r)
-            emit(0, s, ke, pe)
-            e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)
-            kin, release = scene.control("kinetic_control"), scene.control("lateral_release")
-            work = 0.0  # the kinetic energy the control has added: E - work is conserved while it acts
-            for step in range(1, steps + 1):
+            if not resume:
+                s = _initial_state(scene)
+                r = system.rates(s)
+                if r.rho is not None:
+                    s.rho = r.rho
+                ke, pe = kinetic_energy(s.v, m), potential(s, r)
+                emit(0, s, ke, pe)
+                e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)
+                work = 0.0  # the kinetic energy the control has added: E - work is conserved while it acts
+            for step in range(first, steps + 1):
                 s, r = step_fn(s, r, dt, system, factor)
                 ke = kinetic_energy(s.v, m)
                 if kin is not None and step <= kin.until_step:  # end of step, as fix temp/rescale, temp/berendsen
@@ -187,6 +220,8 @@ def _time_loop(scene, stage: Path, progress: bool) -> RunResult:
                     emit(step, s, ke, pe, force_out=True)
                     break
                 emit(step, s, ke, pe)
+                if checkpoint_every and step % checkpoint_every == 0 and step < steps:
+                    save(step, s, r)
                 if step % 16 == 0:
                     bar.update(step)
         except SpamStateError as err:

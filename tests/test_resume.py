@@ -1,0 +1,80 @@
+"""Checkpoints and resume on the reference engine: a run stopped by SIGINT, SIGTERM or SIGKILL continues with
+`twoview resume` to outputs equal, bit for bit, to those of the uninterrupted run."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from test_faults import processes_in, staging, start, wait_for
+
+# chain: 40000 RK4 steps (a few seconds); md-column: thermostat, release and collapse; spam: smooth particles
+CASES = {
+    "chain-rk4": ["chain", "--set", "mode=all", "--dt", "0.01", "--time", "400"],
+    "md-column-verlet": ["md-column", "--set", "n=200", "--set", "width=10", "--set", "equilibration=8",
+                         "--set", "collapse=8", "--integrator", "verlet", "--dt", "0.005"],
+    "spam-verlet-viscous": ["sph-gas", "--set", "n=256", "--dt", "0.005", "--time", "10"],
+}
+
+
+def twoview(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "twoview", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=600, stdin=subprocess.DEVNULL)
+
+
+def checkpointed(tmp_path):
+    return any((d / "checkpoint.npz").is_file() for d in staging(tmp_path))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
+@pytest.mark.parametrize("case", CASES)
+def test_resume_equals_the_uninterrupted_run(tmp_path, case, sig):
+    args = CASES[case] + ["--engine", "reference", "-q"]
+    whole = twoview("run", *args, "-o", str(tmp_path / "whole"), cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    proc = start("run", *args, "--checkpoint-every", "50", "-o", str(tmp_path / "o"), cwd=tmp_path)
+    try:
+        assert wait_for(lambda: checkpointed(tmp_path), 120), "no checkpoint was written"
+        time.sleep(0.3)  # stop it between checkpoints
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    if sig == signal.SIGKILL:
+        assert proc.returncode == -9
+    else:
+        assert proc.returncode == (130 if sig == signal.SIGINT else 143), err
+        assert f"continue the run with: twoview resume {tmp_path / 'o'}" in err
+    assert not (tmp_path / "o").exists() and len(staging(tmp_path)) == 1
+    assert wait_for(lambda: processes_in(tmp_path) == [], 10)
+    # a new run to the same output would lose the stopped one: it refuses and names resume
+    again = twoview("run", *args, "-o", str(tmp_path / "o"), cwd=tmp_path)
+    assert again.returncode == 2 and "twoview resume" in again.stderr
+    r = twoview("resume", str(tmp_path / "o"), "-q", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert staging(tmp_path) == [] and not (tmp_path / ".o.lock").exists()
+    for name in ("thermo.csv", "traj.dump", "scene.toml"):
+        assert (tmp_path / "o" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
+    a = json.loads((tmp_path / "whole" / "summary.json").read_text())
+    b = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert b["status"] == "ok" and 0 < b["resumed_from_step"] < b["steps"]
+    assert b["force_evaluations"] == a["force_evaluations"] and b["observables"] == a["observables"]
+    assert b["energy"] == a["energy"]
+    assert not (tmp_path / "o" / "checkpoint.npz").exists()
+    assert twoview("check", str(tmp_path / "o"), cwd=tmp_path).returncode == 0
+
+
+def test_resume_without_a_stopped_run(tmp_path):
+    r = twoview("resume", str(tmp_path / "nothing"), cwd=tmp_path)
+    assert r.returncode == 2 and r.stderr.startswith("twoview: error: there is no stopped run to")
+
+
+def test_checkpoints_need_an_engine_that_writes_them(tmp_path):
+    r = twoview("run", "chain", "--engine", "lammps", "--checkpoint-every", "10", "-o", str(tmp_path / "o"),
+                cwd=tmp_path)
+    assert r.returncode == 2 and "checkpoints are not available on the lammps engine" in r.stderr
+    assert list(tmp_path.iterdir()) == []

@@ -244,3 +244,20 @@ def test_the_corpus_is_large():
     n = len(CLI_VALUES) + len(SCENE_FILES) + damaged + len(OUTPUTS) * 3
     assert n >= 150, n
     assert os.cpu_count() is not None
+
+
+def test_a_full_disk_is_one_line(tmp_path, capsys, monkeypatch):
+    # writing the trajectory fails as on a full disk (ENOSPC): one line, exit 2, the staging removed
+    import errno
+
+    import twoview.engines.reference.engine as ref
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "o" / "traj.dump"))
+
+    monkeypatch.setattr(ref, "write_frame", full)
+    monkeypatch.chdir(tmp_path)
+    rc = main(RUN + ["--time", "1", "-q", "-o", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("twoview: error: No space left on device: ") and len(err.splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []

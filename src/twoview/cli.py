@@ -534,6 +534,11 @@ def main(argv=None) -> int:
     except TwoviewError as err:
         print(f"twoview: error: {err}", file=sys.stderr)
         return err.exit_code
+    except (OSError, MemoryError) as err:  # a full disk, a file that vanished, memory the estimate missed
+        where = f": {err.filename}" if getattr(err, "filename", None) else ""
+        what = err.strerror if isinstance(err, OSError) and err.strerror else (str(err) or type(err).__name__)
+        print(f"twoview: error: {what}{where}; nothing was written under the output name", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as err:
         cause = err.__context__ if isinstance(err, Resumable) else err
         what = "terminated (SIGTERM)" if isinstance(cause, Terminated) else "interrupted"

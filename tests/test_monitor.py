@@ -213,3 +213,33 @@ def test_progress_treats_a_stream_without_isatty_as_a_log(clock):
     bar.update(1)  # a log prints nothing early in a short run
     bar.update(4)
     assert sink.text == "s  step 4/4 (100%)  0.0 s\n"  # only the final line
+
+
+def thermo_rows(steps, ke, pe):
+    steps, ke, pe = (np.asarray(a, float) for a in (steps, ke, pe))
+    return {"step": steps.astype(np.int64), "ke": ke, "pe": pe, "etotal": ke + pe}
+
+
+def test_energy_warning_level_and_reference_row():
+    from twoview.monitor import ENERGY_WARNING_LEVEL, energy_warning
+
+    assert ENERGY_WARNING_LEVEL == 0.01
+    # E = 10, 10.1, 9.95 with K0 = 6, Phi0 = 4: scale max(|E0|, |K0| + |Phi0|) = 10, worst |E - E0| / 10 = 0.01:
+    # at the level exactly, no warning (the level is exceeded only strictly)
+    th = thermo_rows([0, 1, 2], [6.0, 6.1, 5.95], [4.0, 4.0, 4.0])
+    assert energy_warning(th) is None
+    th = thermo_rows([0, 1, 2], [6.0, 6.2, 5.95], [4.0, 4.0, 4.0])  # 0.02
+    w = energy_warning(th)
+    assert w == ("the total energy drifted by up to 0.02 of its scale, beyond the warning level 0.01: the results "
+                 "carry that much integration error; a smaller dt reduces it")
+    # a drift below E0 counts as much as one above
+    assert "up to 0.03 of" in energy_warning(thermo_rows([0, 1], [6.0, 5.7], [4.0, 4.0]))
+    # from_step: the rows before it (a thermostat acting) are left out and the row at it is the reference;
+    # here K0 = 1, Phi0 = -5 at step 10: scale max(|-4|, 1 + 5) = 6, worst |(-3.7) - (-4)| / 6 = 0.05
+    th = thermo_rows([0, 5, 10, 15, 20], [50.0, 80.0, 1.0, 1.2, 1.3], [-5.0, -5.0, -5.0, -5.0, -5.0])
+    w = energy_warning(th, from_step=10)
+    assert w.startswith("the total energy drifted by up to 0.05 of its scale after step 10 (the kinetic-energy "
+                        "control acts before it), beyond")
+    assert energy_warning(th, from_step=20) is None  # one row: nothing to compare
+    # reference row at 15: E -3.8, K 1.2, scale max(3.8, 1.2 + 5) = 6.2; worst 0.1 / 6.2 = 0.0161
+    assert "up to 0.0161 of" in energy_warning(th, from_step=15)

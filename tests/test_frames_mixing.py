@@ -60,8 +60,9 @@ def test_interpenetration_series_weights_by_the_summary_masses(tmp_path):
 
 def test_interpenetration_series_of_an_empty_dump_is_refused(tmp_path):
     run = write_run(tmp_path / "run", [])
-    with pytest.raises(ReadError, match="holds no frame"):
+    with pytest.raises(ReadError) as err:
         interpenetration_series(run, 1.0)
+    assert str(err.value) == f"trajectory {str(run / 'traj.dump')!r} holds no frame"
 
 
 def test_snapshots_picks_the_nearest_frame_to_each_time(tmp_path):

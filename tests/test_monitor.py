@@ -235,11 +235,11 @@ def test_energy_warning_level_and_reference_row():
     # a drift below E0 counts as much as one above
     assert "up to 0.03 of" in energy_warning(thermo_rows([0, 1], [6.0, 5.7], [4.0, 4.0]))
     # from_step: the rows before it (a thermostat acting) are left out and the row at it is the reference;
-    # here K0 = 1, Phi0 = -5 at step 10: scale max(|-4|, 1 + 5) = 6, worst |(-3.7) - (-4)| / 6 = 0.05
-    th = thermo_rows([0, 5, 10, 15, 20], [50.0, 80.0, 1.0, 1.2, 1.3], [-5.0, -5.0, -5.0, -5.0, -5.0])
+    # E = -4, -3.8, -3.7 from step 10 with K0 = 1, Phi0 = -5 there: scale max(|-4|, 1 + 5) = 6, worst 0.3 / 6
+    th = thermo_rows([0, 5, 10, 15, 20], [50.0, 80.0, 1.0, 1.4, 1.6], [-5.0, -5.0, -5.0, -5.2, -5.3])
     w = energy_warning(th, from_step=10)
     assert w.startswith("the total energy drifted by up to 0.05 of its scale after step 10 (the kinetic-energy "
                         "control acts before it), beyond")
     assert energy_warning(th, from_step=20) is None  # one row: nothing to compare
-    # reference row at 15: E -3.8, K 1.2, scale max(3.8, 1.2 + 5) = 6.2; worst 0.1 / 6.2 = 0.0161
-    assert "up to 0.0161 of" in energy_warning(th, from_step=15)
+    # reference row at 15: E -3.8, K 1.4, Phi -5.2, scale max(3.8, 1.4 + 5.2) = 6.6; worst 0.1 / 6.6 = 0.0152
+    assert "up to 0.0152 of" in energy_warning(th, from_step=15)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import fnmatch
 import hashlib
 import json
 import math
@@ -93,7 +94,9 @@ def _take_lock(lock: Path, target: Path) -> None:
             shutil.rmtree(old, ignore_errors=True)
 
 
-RESUME_FILES = ("checkpoint.npz", ".checkpoint.npz.tmp", "resume.json")  # removed when a run completes
+# what checkpointing leaves in the staging folder, removed when the run completes (glob patterns)
+RESUME_FILES = ("checkpoint.npz", ".checkpoint.npz.tmp", "resume.json", "checkpoint-*.restart", "checkpoint.json",
+                ".checkpoint.json.tmp")
 
 
 def resumable_stages(path: str | Path) -> list[Path]:
@@ -148,8 +151,9 @@ def staged(path: str | Path, resumable: bool = False, adopt: Path | None = None)
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)
             raise
-        for name in RESUME_FILES:
-            (stage / name).unlink(missing_ok=True)
+        for pattern in RESUME_FILES:
+            for p in stage.glob(pattern):
+                p.unlink(missing_ok=True)
         check_output_dir(path)
         if path.exists():
             path.rmdir()
@@ -203,6 +207,9 @@ def drop_repeated_thermo_rows(run_dir: str | Path) -> int:
     lines = path.read_text().splitlines(keepends=True)
     keep, last, dropped = lines[:1], None, 0
     for line in lines[1:]:
+        if line.startswith("# Fix print output"):  # the header fix print writes when it appends (a resumed run)
+            dropped += 1
+            continue
         try:
             step = int(line.split(",", 1)[0])
         except ValueError:
@@ -401,11 +408,11 @@ def provenance(inputs: dict | None = None) -> dict:
 
 
 def file_hashes(folder: Path, skip=("summary.json",)) -> dict:
-    """{relative path: {sha256, bytes}} of every file under ``folder`` but ``skip``."""
+    """{relative path: {sha256, bytes}} of every file under ``folder`` but those matching a ``skip`` pattern."""
     out = {}
     for p in sorted(Path(folder).rglob("*")):
         rel = str(p.relative_to(folder))
-        if p.is_file() and rel not in skip:
+        if p.is_file() and not any(fnmatch.fnmatch(rel, pat) for pat in skip):
             out[rel] = {"sha256": sha256_of(p), "bytes": p.stat().st_size}
     return out
 

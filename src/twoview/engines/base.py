@@ -63,6 +63,10 @@ class Engine:
 
     checkpoints: bool = False  # whether run() takes checkpoint_every and resume
 
+    def checkpoint_problem(self, scene: Scene, ranks: int = 1) -> str | None:
+        """Why this engine cannot write checkpoints for ``scene`` on ``ranks`` (None: it can)."""
+        return None if self.checkpoints else f"checkpoints are not available on the {self.name} engine"
+
     def run(self, scene: Scene, folder: Path, ranks: int = 1, progress: bool = True, **checkpointing) -> RunResult:
         """Run ``scene`` in the existing, empty ``folder``.  Raises EngineError if the engine itself failed.
 

@@ -46,10 +46,10 @@ def run_scene(scene, out_dir, engine: str, ranks: int = 1, progress: bool = True
     eng = get_engine(engine)
     if ranks != 1 and ranks > eng.max_ranks:
         raise InputError(f"--np applies to the lammps engine only; the {engine} engine runs on one core")
-    if checkpoint_every and not eng.checkpoints:
-        raise InputError(f"checkpoints are not available on the {engine} engine; run without --checkpoint-every "
-                         "or on the reference engine")
     scene, notes = prepare(scene, engine, fixed)
+    problem = eng.checkpoint_problem(scene, ranks) if checkpoint_every else None
+    if problem:
+        raise InputError(f"--checkpoint-every: {problem}")
     with staged(out_dir, resumable=bool(checkpoint_every)) as stage:
         if checkpoint_every:
             (stage / "scene.toml").write_text(scene_to_toml(scene))
@@ -90,22 +90,30 @@ def resume_run(out_dir, progress: bool = True) -> dict:
     scene = load_scene(str(old / "scene.toml"))
     eng = get_engine(engine)
     with staged(out_dir, resumable=True, adopt=old) as stage:
-        has_checkpoint = (stage / "checkpoint.npz").is_file()
-        start = _checkpoint_step(stage) if has_checkpoint else 0
+        start = _checkpoint_step(stage)
+        has_checkpoint = start is not None
         result = eng.run(scene, stage, ranks=int(req.get("ranks", 1)), progress=progress, checkpoint_every=every,
                          resume=has_checkpoint)
         summary = _finish(scene, stage, engine, result, req.get("notes") or [], bool(req.get("analyses", True)),
-                          {"checkpoint_every": every, "resumed_from_step": start})
+                          {"checkpoint_every": every, "resumed_from_step": start or 0})
     return summary
 
 
-def _checkpoint_step(stage: Path) -> int:
+def _checkpoint_step(stage: Path) -> int | None:
+    """The step of the checkpoint in ``stage`` (the reference engine's checkpoint.npz or LAMMPS's restart
+    record), None if there is none yet."""
     try:
-        with np.load(stage / "checkpoint.npz") as z:
-            return int(z["step"])
-    except (OSError, ValueError, KeyError, EOFError) as err:
-        raise ReadError(f"{stage / 'checkpoint.npz'} cannot be read: {err}") from None
-
+        if (stage / "checkpoint.npz").is_file():
+            with np.load(stage / "checkpoint.npz") as z:
+                return int(z["step"])
+        if (stage / "checkpoint.json").is_file():
+            rec = json.loads((stage / "checkpoint.json").read_text())
+            if not (stage / str(rec["restart"])).is_file():
+                raise ValueError(f"its restart file {rec['restart']} is missing")
+            return int(rec["step"])
+    except (OSError, ValueError, KeyError, EOFError, TypeError) as err:
+        raise ReadError(f"the checkpoint in {stage} cannot be read: {err}") from None
+    return None
 
 def masses_by_type(particles) -> dict | None:
     """{type: mass} when every type has one mass (read back by analysis.frames.run_masses), else None."""

@@ -104,6 +104,8 @@ def output_commands(t_every: int, d_every: int, steps: int, columns: str = DUMP_
 
 
 def thermo_print_text(pe_offset: float = 0.0) -> str:
-    # etotal is summed inside $(): a v_ variable would pass through a 15-digit string.
+    # etotal is summed inside $(): a v_ variable would pass through a 15-digit string.  The time is step * dt,
+    # as the reference engine writes it (LAMMPS's own time is a sum re-based at each run's setup, so its last
+    # bit would depend on where runs and restarts split the run).
     pe = f"c_twv_pe+{float(pe_offset)!r}" if pe_offset else "c_twv_pe"
-    return f'"$(step),$(time:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)"'
+    return f'"$(step),$(step*dt:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)"'

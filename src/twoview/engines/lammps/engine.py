@@ -50,7 +50,18 @@ class LammpsEngine(Engine):
             return dataclasses.replace(scene, run=dataclasses.replace(scene.run, integrator="verlet")), [VERLET_NOTE]
         return scene, []
 
-    def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True) -> RunResult:
+    checkpoints = True
+
+    def checkpoint_problem(self, scene, ranks: int = 1) -> str | None:
+        if ranks > 1:
+            return "checkpoints of the lammps engine are written in-process: run without --np"
+        if write_deck(scene).single_run:
+            return ("checkpoints are not available for LAMMPS SPH decks (fix sph must run as one run command); "
+                    "use the reference engine")
+        return None
+
+    def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True, checkpoint_every: int = 0,
+            resume: bool = False) -> RunResult:
         folder = Path(folder)
         deck = write_deck(scene)
         version = lammps_version()
@@ -64,7 +75,8 @@ class LammpsEngine(Engine):
             else:
                 pairs = any(o.kind == "pair" for o in scene.interactions)
                 measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None
-                ex = run_inprocess(deck, folder, label, progress, measure=measure)
+                ex = run_inprocess(deck, folder, label, progress, measure=measure, checkpoint_every=checkpoint_every,
+                                   resume=resume)
         except EngineError as err:
             return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
         return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,

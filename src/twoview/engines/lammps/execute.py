@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import json
 import math
 import os
 import re
@@ -77,9 +78,67 @@ def _runs(phases, size):
             first = False
 
 
-def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None) -> Execution:
+CHECKPOINT_RECORD = "checkpoint.json"  # names the restart file checkpoint-STEP.restart it commits
+
+
+def resume_setup(deck, step: int, restart: str) -> list[str]:
+    """The deck's setup continuing from the restart file of ``step``: read_restart instead of read_data (the
+    restart holds the box, boundary and atom style), fix print appending without a new title line, and the
+    dump appending from the step after the checkpoint (the checkpoint's own frame is written already)."""
+    out = []
+    for ln in deck.setup:
+        if ln.startswith(("boundary ", "atom_style ")):
+            continue
+        if ln.startswith("read_data "):
+            ln = f"read_restart {restart}"
+        elif ln.startswith("fix twv_thermo "):
+            ln = _appending(ln)
+        out.append(ln)
+    return out + [f"dump_modify twv_traj append yes delay {step + 1}"]
+
+
+def _appending(fix_print: str) -> str:
+    """The thermo.csv fix print appending (its header comment line is dropped when the run finishes)."""
+    return fix_print.replace(" file thermo.csv ", " append thermo.csv ").split(' "title"')[0]
+
+
+def resume_plan(deck, step: int) -> tuple[list[str], list]:
+    """(the phase commands to replay before continuing, the phases left) from ``step`` on."""
+    replay, plan, a = [], [], 0
+    for n, pre in deck.run_phases():
+        b = a + n
+        if a <= step:
+            replay += pre
+        if b > step:
+            plan.append((b - max(a, step), [] if a <= step else pre))
+        a = b
+    return replay, plan
+
+
+def _save_checkpoint(lmp, deck, folder: Path, record: dict) -> None:
+    """write_restart to a file of its own step, then the record naming it (renamed into place: the record is
+    what commits the checkpoint), then the older restart files go.  A kill leaves the previous checkpoint or
+    the new one, each with the record of its own step.  fix print buffers thermo.csv: it is closed (unfix) for
+    the record of its size, and defined again, appending."""
+    lmp.command("unfix twv_thermo")
+    lmp.command(_appending(next(ln for ln in deck.setup if ln.startswith("fix twv_thermo "))))
+    name = f"checkpoint-{record['step']}.restart"
+    lmp.command(f"write_restart {name}")
+    record = {**record, "restart": name, "thermo_bytes": (folder / "thermo.csv").stat().st_size,
+              "dump_bytes": (folder / "traj.dump").stat().st_size}
+    tmp = folder / f".{CHECKPOINT_RECORD}.tmp"
+    tmp.write_text(json.dumps(record))
+    os.replace(tmp, folder / CHECKPOINT_RECORD)
+    for old in folder.glob("checkpoint-*.restart"):
+        if old.name != name:
+            old.unlink(missing_ok=True)
+
+
+def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None,
+                  checkpoint_every: int = 0, resume: bool = False) -> Execution:
     """Run the deck in this process.  ``measure(lmp, step) -> dict``, if given, is called after the
-    first chunk and at the end (its time is not counted in wall_seconds)."""
+    first chunk and at the end (its time is not counted in wall_seconds).  ``checkpoint_every``: write a
+    restart file and its record every that many steps; ``resume``: continue from them."""
     lmp_cls = lammps_class()
     old = os.getcwd()
     os.chdir(folder)
@@ -87,17 +146,37 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
     lmp = None
     done, runs, m, status, message = 0, 0, 0, "ok", ""
     measured, t_measure = [], 0.0
+    e0 = scale = None
+    removed0 = 0.0  # energy the thermostat removed before a resumed run's start
+    setup, phases, replay = deck.setup, deck.run_phases(), []
+    if resume:
+        rec = json.loads((Path(folder) / CHECKPOINT_RECORD).read_text())
+        done, runs, removed0 = int(rec["step"]), int(rec["runs"]), float(rec["removed"])
+        e0, scale = tuple(rec["e0"]), float(rec["scale"])
+        for name in ("thermo.csv", "traj.dump"):
+            with open(Path(folder) / name, "r+b") as fh:
+                fh.truncate(int(rec[f"{'thermo' if name == 'thermo.csv' else 'dump'}_bytes"]))
+        setup = resume_setup(deck, done, str(rec["restart"]))
+        replay, phases = resume_plan(deck, done)
     try:
-        lmp = lmp_cls(cmdargs=["-log", "log.lammps", "-screen", "none", "-nocite"])
-        lmp.commands_list(deck.setup)
+        lmp = lmp_cls(cmdargs=["-log", "none" if resume else "log.lammps", "-screen", "none", "-nocite"])
+        if resume:
+            lmp.command("log log.lammps append")
+        lmp.commands_list(setup)
+        lmp.commands_list(replay)
+        runs_before = runs  # the first run command of this process needs the full setup
+        setup_needed = False  # and so does the one after a checkpoint (its fix print is new)
         most = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
         bar = Progress(label, deck.steps, progress)
-        e0 = scale = None
         chunk = most if deck.single_run else min(most, 50)
-        for m, pre, fresh in _runs(deck.run_phases(), lambda: chunk):
+        size = (lambda: min(chunk, checkpoint_every - done % checkpoint_every)) if checkpoint_every else \
+            (lambda: chunk)
+        for m, pre, fresh in _runs(phases, size):
             lmp.commands_list(pre)
             tc = time.perf_counter()
-            lmp.command(f"run {m}" if runs == 0 or (fresh and pre) else f"run {m} pre no post no")
+            full = runs == runs_before or (fresh and pre) or setup_needed
+            lmp.command(f"run {m}" if full else f"run {m} pre no post no")
+            setup_needed = False
             per_step = (time.perf_counter() - tc) / m
             if not deck.single_run:
                 chunk = max(1, min(most, int(WATCH_SECONDS / per_step) if per_step > 0 else most))
@@ -108,9 +187,10 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             if e0 is None or (deck.watch_from and done - m < deck.watch_from <= done):
                 e0 = (ke + pe, ke, pe) if e0 is not None else thermo_first_row(folder)
                 scale = energy_scale(*e0)
+            removed = 0.0
             if done <= deck.watch_from and deck.control_fix:
                 # fix temp/rescale and temp/berendsen report the energy they removed: E + that is conserved
-                removed = lmp.extract_fix(deck.control_fix, 0, 0)
+                removed = removed0 + lmp.extract_fix(deck.control_fix, 0, 0)
                 bad = check_energy(done, ke + pe + removed, e0[0], scale, float(deck.dt))
             else:
                 bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
@@ -119,6 +199,10 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
                 if "non-finite" in message and deck.lepton:
                     message = message.split(": the integration")[0] + ": " + LEPTON_HINT
                 break
+            if checkpoint_every and done % checkpoint_every == 0 and done < deck.steps:
+                _save_checkpoint(lmp, deck, Path(folder), {"step": done, "runs": runs, "removed": removed,
+                                                           "e0": list(e0), "scale": scale})
+                setup_needed = True
             if measure is not None and (runs == 1 or done == deck.steps):
                 tm = time.perf_counter()
                 measured.append(measure(lmp, done))

@@ -61,9 +61,10 @@ def processes_in(path: Path) -> list[int]:
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-@pytest.mark.parametrize("engine", ["reference", "lammps-np2"])
+@pytest.mark.parametrize("engine", ["reference", "lammps", "lammps-np2"])
 def test_a_signal_stops_the_run_and_leaves_nothing(tmp_path, sig, code, engine):
-    extra = ["--engine", "lammps", "--np", "2"] if engine == "lammps-np2" else ["--engine", "reference"]
+    extra = {"reference": ["--engine", "reference"], "lammps": ["--engine", "lammps"],
+             "lammps-np2": ["--engine", "lammps", "--np", "2"]}[engine]
     proc = start("run", "chain", *extra, *LONG, "-q", "-o", str(tmp_path / "o"), cwd=tmp_path)
     try:
         assert wait_for(lambda: running(tmp_path)), "the run did not start"
@@ -78,12 +79,15 @@ def test_a_signal_stops_the_run_and_leaves_nothing(tmp_path, sig, code, engine):
     assert wait_for(lambda: processes_in(tmp_path) == [], 10), processes_in(tmp_path)
 
 
-def test_sigkill_leaves_no_rank_and_the_next_run_clears_the_staging(tmp_path):
-    proc = start("run", "chain", "--engine", "lammps", "--np", "2", *LONG, "-q", "-o", str(tmp_path / "o"),
-                 cwd=tmp_path)
+@pytest.mark.parametrize("engine", ["reference", "lammps", "lammps-np2"])
+def test_sigkill_leaves_no_rank_and_the_next_run_clears_the_staging(tmp_path, engine):
+    extra = {"reference": ["--engine", "reference"], "lammps": ["--engine", "lammps"],
+             "lammps-np2": ["--engine", "lammps", "--np", "2"]}[engine]
+    proc = start("run", "chain", *extra, *LONG, "-q", "-o", str(tmp_path / "o"), cwd=tmp_path)
     try:
         assert wait_for(lambda: running(tmp_path)), "the run did not start"
-        assert len(processes_in(tmp_path)) >= 3  # mpiexec (hydra) and two lmp ranks
+        if engine == "lammps-np2":
+            assert len(processes_in(tmp_path)) >= 3  # mpiexec (hydra) and two lmp ranks
         proc.kill()
         proc.wait(10)
     finally:

@@ -61,3 +61,30 @@ def test_a_well_resolved_run_has_no_warning(tmp_path):
                         "-q", "-o", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert r.returncode == 0 and r.stderr == "" and "warnings" not in s
+
+
+def test_lammps_sph_runs_are_watched_inside_their_one_run(tmp_path):
+    # fix sph decks run as one `run N`: fix halt checks the energy every step inside it, so the run stops at
+    # the first step beyond the bound instead of going on to non-finite coordinates (measured: step 5 of 167)
+    r = subprocess.run([sys.executable, "-m", "twoview", "run", "sph-gas", "--engine", "lammps", "--set", "n=256",
+                        "--dt", "0.6", "--time", "100", "-q", "-o", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=120)
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (r.returncode, s["status"]) == (3, "unstable"), r.stderr
+    log = (tmp_path / "o" / "log.lammps").read_text()
+    assert "Fix halt condition for fix-id twv_halt met on step" in log
+    assert s["steps_completed"] < 20 < s["steps"]
+
+
+def test_a_bare_lmp_sph_deck_halts_and_collects_as_unstable(tmp_path):
+    from twoview.engines.lammps.loader import executable
+
+    d = tmp_path / "deck"
+    r = subprocess.run([sys.executable, "-m", "twoview", "deck", "sph-gas", "--set", "n=256", "--dt", "0.6", "--time",
+                        "100", "-o", str(d)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    subprocess.run([executable("lmp"), "-in", "in.lmp"], cwd=d, capture_output=True, timeout=120, check=True)
+    r = subprocess.run([sys.executable, "-m", "twoview", "collect", str(d)], capture_output=True, text=True,
+                       timeout=120)
+    s = json.loads((d / "summary.json").read_text())
+    assert (r.returncode, s["status"]) == (3, "unstable"), r.stderr

@@ -178,6 +178,14 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             lmp.command(f"run {m}" if full else f"run {m} pre no post no")
             setup_needed = False
             per_step = (time.perf_counter() - tc) / m
+            reached = int(lmp.extract_global("ntimestep"))
+            if reached < done + m:  # fix halt ended the run early (the energy bound, checked inside the run)
+                done, runs = reached, runs + 1
+                status = "unstable"
+                message = first_bad(folder, float(deck.dt)) or (
+                    f"LAMMPS's energy watch (fix halt) stopped the run at step {reached}: the total energy changed "
+                    f"beyond its bound; try a smaller dt (now {float(deck.dt):g})")
+                break
             if not deck.single_run:
                 chunk = max(1, min(most, int(WATCH_SECONDS / per_step) if per_step > 0 else most))
             runs += 1

@@ -22,11 +22,15 @@ pe column is the internal energy sum of esph (= sum m e).
 
 from __future__ import annotations
 
+import numpy as np
+
 from ... import __version__
+from ...monitor import ENERGY_JUMP_BOUND, energy_scale
 from ...safe_text import check_title
 from .commands import Deck, embedded_state, num, output_commands
 
 DUMP_COLUMNS = "id type x y z vx vy vz c_twv_rho v_twv_e"
+HALT_EVERY = 1  # steps between the in-run energy checks (fix halt; thermo.csv evaluates the same computes)
 DUMP_NAMES = "colname c_twv_rho rho colname v_twv_e e "
 
 
@@ -57,6 +61,10 @@ def write_sph_deck(scene) -> Deck:
     else:
         e = sph.eos_dict
         style, coeff = "sph/taitwater", f"{num(e['rho0'])} {num(e['c0'])} {num(sph.viscosity)} {h}"
+    p = scene.particles
+    ke0 = 0.5 * float(np.sum(p.masses[:, None] * p.velocities ** 2))
+    pe0 = float(np.sum(p.masses * p.energy))
+    e0, scale = ke0 + pe0, energy_scale(ke0 + pe0, ke0, pe0)
     setup = [
         f"# twoview {__version__}: scene {scene.name} (smooth particles, LAMMPS SPH package)",
         f"# Title: {title}",
@@ -91,6 +99,11 @@ def write_sph_deck(scene) -> Deck:
         "variable twv_e atom c_twv_esph/mass",
         "# fix sph sets its velocity estimate only on owned atoms at a run's start: run 0 fills the ghosts too.",
         "run 0 post no",
+        # The run is one run command: the energy is watched inside it (also under mpiexec and bare lmp).
+        # (written as "within the bound" so that a non-finite energy, for which every comparison is false, stops)
+        f"variable twv_within equal abs(c_twv_ke+c_twv_pe-{num(e0)})/{num(scale)}<={num(ENERGY_JUMP_BOUND)}",
+        f"fix twv_halt all halt {HALT_EVERY} v_twv_within == 0 error soft message yes"
+        "   # stop where |E - E0| exceeds the bound of the energy scale",
     ]
     setup += output_commands(t_every, d_every, steps, DUMP_COLUMNS, DUMP_NAMES.strip())
     return Deck(setup=setup, steps=steps, data=sph_data_file(scene), dt=scene.run.dt, thermo_every=t_every,

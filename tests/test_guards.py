@@ -88,3 +88,16 @@ def test_a_bare_lmp_sph_deck_halts_and_collects_as_unstable(tmp_path):
                        timeout=120)
     s = json.loads((d / "summary.json").read_text())
     assert (r.returncode, s["status"]) == (3, "unstable"), r.stderr
+
+
+def test_mpiexec_thermostat_phase_is_judged_with_the_energy_the_control_removed(tmp_path):
+    # dt = 0.045 holds through the lateral-less equilibration only because the rescaling hides the error;
+    # E + the energy fix temp/rescale removed (control.csv) leaves the bound (measured: 4.5 of the scale)
+    r = subprocess.run([sys.executable, "-m", "twoview", "run", "md-column", "--engine", "lammps", "--np", "2",
+                        "--set", "n=200", "--set", "width=10", "--set", "equilibration=20", "--set", "collapse=0",
+                        "--dt", "0.045", "-q", "-o", str(tmp_path / "o")], capture_output=True, text=True,
+                       timeout=120)
+    s = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert (r.returncode, s["status"]) == (3, "unstable"), r.stderr
+    assert s["message"].endswith("(E plus the energy the kinetic-energy control removed)")
+    assert (tmp_path / "o" / "control.csv").read_text().startswith("step,removed\n0,0\n")

@@ -199,6 +199,10 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
         setup.append(f"fix twv_kin all temp/rescale 1 {t} {t} 0.0 1.0" if kin.mode == "rescale"
                      else f"fix twv_kin all temp/berendsen {t} {t} {num(kin.tau)}")
         setup.append("fix_modify twv_kin temp twv_temp")
+        # the energy the control removed, beside thermo.csv: E + removed is conserved while it acts (the
+        # stability watch of a run under mpiexec reads both as LAMMPS writes them)
+        setup.append(f'fix twv_control all print {t_every} "$(step),$(f_twv_kin:%.17g)" file control.csv '
+                     'screen no title "step,removed"')
         watch_from = kin.until_step
     cuts = sorted({c for c in (kin.until_step if kin else None, release.at_step if release else None)
                    if c is not None and 0 < c < steps})
@@ -206,7 +210,7 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
     for a, b in zip(edges[:-1], edges[1:]):
         pre = []
         if kin is not None and a == kin.until_step:
-            pre.append("unfix twv_kin")
+            pre += ["unfix twv_control", "unfix twv_kin"]
         if release is not None and a == release.at_step:
             pre.append("change_box all boundary " + " ".join("s" if k == 0 else ("p" if per[k] else "s")
                                                              for k in range(3)) + "   # lateral release")

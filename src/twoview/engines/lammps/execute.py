@@ -91,15 +91,16 @@ def resume_setup(deck, step: int, restart: str) -> list[str]:
             continue
         if ln.startswith("read_data "):
             ln = f"read_restart {restart}"
-        elif ln.startswith("fix twv_thermo "):
+        elif ln.startswith(("fix twv_thermo ", "fix twv_control ")):
             ln = _appending(ln)
         out.append(ln)
     return out + [f"dump_modify twv_traj append yes delay {step + 1}"]
 
 
 def _appending(fix_print: str) -> str:
-    """The thermo.csv fix print appending (its header comment line is dropped when the run finishes)."""
-    return fix_print.replace(" file thermo.csv ", " append thermo.csv ").split(' "title"')[0]
+    """A fix print of the deck appending to its file (thermo.csv's header comment line is dropped when the run
+    finishes)."""
+    return re.sub(r" file (\S+) ", r" append \1 ", fix_print).split(' "title"')[0].split(" title ")[0]
 
 
 def resume_plan(deck, step: int) -> tuple[list[str], list]:
@@ -308,41 +309,76 @@ def first_bad(folder: Path, dt: float) -> str | None:
     return first_bad_row(read_thermo(folder), dt)
 
 
-class ThermoWatch:
-    """Reads the rows a running LAMMPS appends to thermo.csv and judges each: non-finite energies always, the
-    energy bound from ``watch_from`` on (against the row at watch_from; a thermostat acts before it, and
-    thermo.csv does not carry the energy it removes)."""
+class _Rows:
+    """The complete rows a running LAMMPS has appended to a csv file since the last call."""
 
-    def __init__(self, path: Path, dt: float, watch_from: int = 0):
-        self.path, self.dt, self.watch_from = path, float(dt), int(watch_from)
-        self.offset, self.ref, self.last_step = 0, None, 0
+    def __init__(self, path: Path):
+        self.path, self.offset = path, 0
 
-    def poll(self) -> str | None:
+    def new(self) -> list[list[float]]:
         try:
             with open(self.path, "rb") as fh:
                 fh.seek(self.offset)
                 chunk = fh.read()
         except OSError:
-            return None
+            return []
         end = chunk.rfind(b"\n")
         if end < 0:
-            return None
+            return []
         self.offset += end + 1
+        out = []
         for line in chunk[: end + 1].decode(errors="replace").splitlines():
             try:
-                step, _, ke, pe, et = (float(t) for t in line.split(",")[:5])
+                out.append([float(t) for t in line.split(",")])
             except ValueError:
-                continue  # the header
-            step = int(step)
+                continue  # a header
+        return out
+
+
+class ThermoWatch:
+    """Reads the rows a running LAMMPS appends to thermo.csv and judges each: non-finite energies always; the
+    energy bound from ``watch_from`` on (against the row at watch_from); before it, while a thermostat acts,
+    the bound on E + the energy it removed, read from control.csv (``control``), against the first row."""
+
+    def __init__(self, path: Path, dt: float, watch_from: int = 0, control: Path | None = None):
+        self.rows, self.dt, self.watch_from = _Rows(path), float(dt), int(watch_from)
+        self.control = _Rows(control) if control is not None else None
+        self.ref = self.ref0 = None
+        self.last_step = 0
+        self.removed: dict[int, float] = {}
+        self.pending: list[tuple[int, float]] = []  # thermostat-phase rows waiting for their control row
+
+    def poll(self) -> str | None:
+        if self.control is not None:
+            self.removed.update({int(r[0]): r[1] for r in self.control.new() if len(r) >= 2})
+        for r in self.rows.new():
+            if len(r) < 5:
+                continue
+            step, ke, pe, et = int(r[0]), r[2], r[3], r[4]
             if step < self.last_step:
                 continue
             self.last_step = step
+            if self.ref0 is None:
+                self.ref0 = (et, energy_scale(et, ke, pe))
             if step >= self.watch_from and self.ref is None:
                 self.ref = (et, energy_scale(et, ke, pe))
-            if not math.isfinite(et) or (self.ref is not None and step > self.watch_from):
-                bad = check_energy(step, et, *(self.ref or (et, 1.0)), self.dt)
+            if not math.isfinite(et):
+                return check_energy(step, et, et, 1.0, self.dt)
+            if self.ref is not None and step > self.watch_from:
+                bad = check_energy(step, et, *self.ref, self.dt)
                 if bad:
                     return bad
+            elif self.control is not None and step <= self.watch_from:
+                self.pending.append((step, et))
+        still = []
+        for step, et in self.pending:
+            if step in self.removed:
+                bad = check_energy(step, et + self.removed[step], *self.ref0, self.dt)
+                if bad:
+                    return bad + " (E plus the energy the kinetic-energy control removed)"
+            else:
+                still.append((step, et))
+        self.pending = still
         return None
 
 
@@ -358,7 +394,8 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
         # parent-death signal
         proc = subprocess.Popen(cmd, cwd=folder, stdout=out, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
-        watch = ThermoWatch(folder / "thermo.csv", deck.dt, deck.watch_from)
+        watch = ThermoWatch(folder / "thermo.csv", deck.dt, deck.watch_from,
+                            folder / "control.csv" if deck.control_fix else None)
         bad = None
         try:
             while proc.poll() is None and bad is None:

@@ -261,3 +261,28 @@ def test_a_full_disk_is_one_line(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("twoview: error: No space left on device: ") and len(err.splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def nan_run(path: Path) -> Path:
+    """A run whose last thermo row and frame are non-finite, as an unstable run leaves them."""
+    write_good_run(path)
+    th = (path / "thermo.csv").read_text().splitlines()
+    th[-1] = "20,2.0,nan,nan,nan"
+    (path / "thermo.csv").write_text("\n".join(th) + "\n")
+    text = (path / "traj.dump").read_text()
+    i = text.rindex("ITEM: ATOMS")
+    head, body = text[:i], text[i:].splitlines()
+    body[1] = " ".join(body[1].split()[:2] + ["nan"] * 6)
+    (path / "traj.dump").write_text(head + "\n".join(body) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("reader", ["partition", "interpenetration", "fields", "entropy"])
+def test_no_nan_is_reported_as_a_result(reader, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    bad = nan_run(tmp_path / "bad")
+    out = str(tmp_path / "out")
+    argv = {"partition": ["partition", str(bad)], "interpenetration": ["interpenetration", str(bad)],
+            "fields": ["fields", str(bad), "--grid", "8", "--h", "3"], "entropy": ["entropy", str(bad), "--h", "3"]}
+    line = refused(argv[reader] + ["-o", out], capsys, tmp_path, out)
+    assert "non-finite" in line or "finite" in line

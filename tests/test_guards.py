@@ -15,6 +15,10 @@ CASES = {
     "free-expansion": ["free-expansion", "--set", "n=1024", "--dt", "3"],
     "md-column-thermostat": ["md-column", "--set", "n=200", "--set", "width=10", "--set", "equilibration=20",
                              "--set", "collapse=0", "--dt", "0.3"],
+    # a short thermostat phase (40 steps) that holds at dt = 0.05, then the collapse blows up (step 130 on the
+    # reference): the guard of the phase after the control
+    "md-column-collapse": ["md-column", "--set", "n=200", "--set", "width=10", "--set", "equilibration=2",
+                           "--set", "collapse=40", "--dt", "0.05"],
     "spam-free-expansion": ["spam-free-expansion", "--set", "n=1024", "--dt", "6"],
     "sph-gas": ["sph-gas", "--set", "n=256", "--dt", "2"],
 }
@@ -39,6 +43,9 @@ def test_an_unstable_timestep_ends_unstable(tmp_path, case, engine):
     assert r.stderr.strip().splitlines()[-1].startswith("twoview: unstable: ") and "Traceback" not in r.stderr
     assert "smaller dt" in s["message"]
     assert 0 <= s["steps_completed"] <= s["steps"]  # the bad row may be the last one LAMMPS wrote
+    if case == "md-column-collapse":  # it blew up after the thermostat phase (40 steps)
+        assert int(s["message"].split(" by step ")[1].split()[0]) > 40 if " by step " in s["message"] else \
+            s["steps_completed"] > 40, s["message"]
     assert wall < 60
 
 

@@ -23,6 +23,9 @@ from .frames import run_masses
 
 def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses=None) -> float:
     x = np.asarray(x, float)
+    if not np.all(np.isfinite(x)):
+        raise ReadError("the positions hold non-finite values (a run that ended unstable): no interpenetration "
+                        "to report")
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     m = np.ones(len(x)) if masses is None else np.asarray(masses, float)
     cells = np.maximum(1, np.round((hi - lo) / h).astype(int))

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import ReadError
 from ..rundir import read_summary, read_thermo
 from .series import PLATEAU_TAIL, plateau, plateau_window
@@ -51,6 +53,10 @@ def partition_from_thermo(thermo: dict, n: int, tail: float = PLATEAU_TAIL) -> d
     if t.size == 0:
         raise ReadError("thermo.csv has no rows")
     ke, pe = thermo["ke"] / n, thermo["pe"] / n
+    bad = ~(np.isfinite(ke) & np.isfinite(pe))
+    if bad.any():
+        raise ReadError(f"thermo.csv holds non-finite energies from step {int(thermo['step'][bad][0])} on (a run that "
+                        "ended unstable): there is no partition to report")
     win = plateau_window(t, tail)  # checks the tail first
     series = {"ke_per_particle": ke, "pe_per_particle": pe, "e_per_particle": ke + pe}
     pl = {k: plateau(t, v, tail) for k, v in series.items()}

@@ -242,13 +242,8 @@ def output_problems(run_dir: str | Path, steps: int, thermo_every: int, dump_eve
         if not _tail(run_dir / "thermo.csv", 1).endswith("\n"):
             problems.append("the last row of thermo.csv is cut off")
         want = output_steps(steps, thermo_every)
-        if got.size == 0:
-            problems.append(f"thermo.csv holds no rows; expected {want.size}, up to step {steps}")
-        elif got[-1] < steps:
-            problems.append(f"thermo.csv ends at step {int(got[-1])} of {steps}")
-        elif not np.array_equal(got, want):
-            problems.append(f"thermo.csv holds {got.size} rows at steps other than the {want.size} expected "
-                            f"(every {thermo_every} and the last)")
+        problems += _step_problems("thermo.csv", "rows", got, want, thermo_every,
+                                   f"thermo.csv holds no rows; expected {want.size}, up to step {steps}")
     try:
         frames = frame_steps(run_dir / "traj.dump")
     except ReadError as err:
@@ -259,13 +254,8 @@ def output_problems(run_dir: str | Path, steps: int, thermo_every: int, dump_eve
         frames = frames[np.concatenate([[True], frames[1:] > np.maximum.accumulate(frames[:-1])])] \
             if frames.size else frames
         want = output_steps(steps, dump_every)
-        if frames.size == 0:
-            problems.append(f"traj.dump holds no frame; expected {want.size}")
-        elif frames[-1] < steps:
-            problems.append(f"traj.dump ends at step {int(frames[-1])} of {steps}")
-        elif not np.array_equal(frames, want):
-            problems.append(f"traj.dump holds {frames.size} frames at steps other than the {want.size} expected "
-                            f"(every {dump_every} and the last)")
+        problems += _step_problems("traj.dump", "frames", frames, want, dump_every,
+                                   f"traj.dump holds no frame; expected {want.size}")
     if lammps_log:
         log = run_dir / "log.lammps"
         if not log.is_file():
@@ -273,6 +263,18 @@ def output_problems(run_dir: str | Path, steps: int, thermo_every: int, dump_eve
         elif "Total wall time" not in _tail(log):
             problems.append("log.lammps does not end with LAMMPS's 'Total wall time' line: LAMMPS did not finish")
     return problems
+
+
+def _step_problems(name: str, what: str, got: np.ndarray, want: np.ndarray, every: int, empty: str) -> list[str]:
+    """The one problem, if any, of the steps ``got`` of an output against the steps ``want`` it should hold."""
+    if got.size == 0:
+        return [empty]
+    if got[-1] < want[-1]:
+        return [f"{name} ends at step {int(got[-1])} of {int(want[-1])}"]
+    if not np.array_equal(got, want):
+        return [f"{name} holds {got.size} {what} at steps other than the {want.size} expected (every {every} and "
+                "the last)"]
+    return []
 
 
 def _tail(path: Path, size: int = 4096) -> str:

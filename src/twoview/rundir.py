@@ -296,19 +296,6 @@ def thermo_first_row(run_dir: str | Path) -> tuple[float, float, float]:
     return et, ke, pe
 
 
-def thermo_last_step(run_dir: str | Path) -> int:
-    """The step of the last complete row of a thermo.csv being written (0 if none yet); for progress display."""
-    try:
-        with open(Path(run_dir) / "thermo.csv", "rb") as fh:
-            fh.seek(0, 2)
-            size = fh.tell()
-            fh.seek(max(0, size - 400))
-            lines = fh.read().decode(errors="replace").strip().splitlines()
-        return int(lines[-1].split(",")[0]) if len(lines) > 1 else 0
-    except (OSError, ValueError, IndexError):
-        return 0
-
-
 def read_summary(run_dir: str | Path) -> dict:
     """summary.json as a dict, with ``dt`` (a positive finite number); ``n_particles`` and ``steps`` are
     checked where present (whole numbers), so that readers may use them as they are."""

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from ...errors import EngineError
 from ...monitor import Progress, check_energy, energy_scale, first_bad_row
-from ...rundir import read_thermo, thermo_first_row, thermo_last_step
+from ...rundir import read_thermo, thermo_first_row
 from .loader import executable, lammps_class
 
 
@@ -45,6 +45,11 @@ BLOW_UP_SIGNS = {
                      "try a smaller dt",
     "Bond/angle/dihedral extent": "a bond stretched across more than half the box: try a smaller dt",
 }
+def blow_up_advice(message: str) -> str | None:
+    """What to try, when a LAMMPS error message means the particles flew apart (None: it means something else)."""
+    return next((a for sign, a in BLOW_UP_SIGNS.items() if sign in message), None)
+
+
 LEPTON_HINT = ("LAMMPS's pair_style lepton divides the force by r, so two particles at exactly zero separation "
                "give non-finite forces (the reference engine evaluates F/r directly); otherwise try a smaller dt")
 
@@ -221,7 +226,7 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
         lmp.commands_list(deck.final_output(done))
     except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
         msg = _lammps_message(err)
-        advice = next((a for sign, a in BLOW_UP_SIGNS.items() if sign in msg), None)
+        advice = blow_up_advice(msg)
         if advice is None:
             raise EngineError(f"LAMMPS: {msg}") from None
         status = "unstable"
@@ -414,9 +419,9 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
         if log.is_file():
             text += "\n" + log.read_text(errors="replace")
         errors = [ln.strip() for ln in text.splitlines() if "ERROR" in ln]
-        blown = next(((ln, a) for ln in errors for sign, a in BLOW_UP_SIGNS.items() if sign in ln), None)
+        blown = next(((ln, blow_up_advice(ln)) for ln in errors if blow_up_advice(ln)), None)
         if blown is not None:  # the same LAMMPS errors as in-process, reported by any rank
-            done = thermo_last_step(folder)
+            done = watch.last_step
             return Execution("unstable", f"LAMMPS under mpiexec -np {ranks} stopped after step {done}: "
                              f"{blown[0].split(' (src/')[0]}; {blown[1]} (dt now {float(deck.dt):g})",
                              done + 1, time.perf_counter() - t0)

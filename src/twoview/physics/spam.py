@@ -10,13 +10,25 @@ w_ij the kernel and grad_i w_ij = (dw/dr / r) x_ij = wfd_ij x_ij:
 * motion  v_dot_i = -m sum_j [(P/rho^2)_i + (P/rho^2)_j + Pi_ij] grad_i w_ij
   (momentum-conserving form, paper IV.B), Pi_ij Monaghan's artificial viscosity;
 * energy  e_dot_i = (m/2) sum_j [(P/rho^2)_i + (P/rho^2)_j + Pi_ij] v_ij . grad_i w_ij
-  plus heat conduction (the energy-conserving symmetric form of IV.D);
+  plus heat conduction in one of two forms (:data:`HEAT_FLUX`):
+
+  - "lammps", LAMMPS's sph/heatconduction: a diffusivity D of e in the second-derivative form of
+    Brookshaw and Cleary-Monaghan (:func:`lammps_heat_rate`), e_dot = D lap e in the continuum;
+  - "hoover", the paper's IV.D: e_dot_i = -m sum_j [(Q/rho^2)_i + (Q/rho^2)_j] . grad_i w_ij with
+    Q_i = -kappa (grad T)_i, T = e/c (c the heat capacity per unit mass) and (grad T)_i the SPH gradient
+    sum_j (m/rho_i) (T_j - T_i) grad_i w_ij (:func:`hoover_heat_rate`, two passes over the pairs),
+    rho c T_dot = kappa lap T in the continuum;
+
+  both conserve sum m e exactly (antisymmetric pair sums);
 * Monaghan's trick (XSPH): x_dot_i = v_i + eps m sum_j (v_j - v_i) w_ij / rho_ij.
 
 The scalar pressure enters through P/rho^2; a pressure tensor for solids would
 replace (P/rho^2)_i by a tensor contracted with grad w in the same pair loop.
-Viscosity and heat conduction follow LAMMPS's SPH package (sph/idealgas,
+Viscosity and the "lammps" heat flux follow LAMMPS's SPH package (sph/idealgas,
 sph/heatconduction) term by term, so that the reference can match it.
+
+Pair sums here run over unordered pairs (i, j) (M,) with d = x_i - x_j (M, dim)
+and wfd = (1/r) dw/dr (M,), so that grad_i w_ij = wfd d = -grad_j w_ji.
 """
 
 from __future__ import annotations
@@ -66,3 +78,45 @@ def sound_speed(eos: str, rho: np.ndarray, e: np.ndarray, params: dict) -> np.nd
     if eos == "hoover-ideal":
         return np.sqrt(rho)  # dP/drho
     return np.sqrt(np.clip(3.0 * rho**2 - 2.0 * rho, 0.0, None))
+
+
+HEAT_FLUX = ("lammps", "hoover")
+
+
+def lammps_heat_rate(i, j, wfd, masses, rho, e, diffusivity: float) -> np.ndarray:
+    """de/dt (N,) of LAMMPS's sph/heatconduction with diffusivity D of e, in its operation order.
+
+    Per pair, d(esph_i)/dt += 2 m_i m_j/(m_i + m_j) (rho_i + rho_j)/(rho_i rho_j) D (esph_i - esph_j) wfd and
+    d(esph_j)/dt the opposite, esph = m e the energy per particle; for equal masses and densities this is
+    e_dot_i = 2 D sum_j (m/rho) (e_i - e_j) wfd, Brookshaw's Laplacian D lap e."""
+    n = len(masses)
+    esph = masses * e
+    q = 2.0 * masses[i] * masses[j] / (masses[i] + masses[j]) * ((rho[i] + rho[j]) / (rho[i] * rho[j])) \
+        * (diffusivity * (esph[i] - esph[j]) * wfd)
+    return (np.bincount(i, q, n) - np.bincount(j, q, n)) / masses
+
+
+def temperature_gradient(i, j, d, wfd, masses, rho, t) -> np.ndarray:
+    """(grad T)_i = sum_j (m_j/rho_i) (T_j - T_i) grad_i w_ij (N, dim): exact for a linear T in the continuum.
+
+    The pair (i, j) adds m_j (T_j - T_i) wfd d / rho_i to i and m_i (T_i - T_j)(-wfd d) / rho_j to j."""
+    n, dim = len(masses), d.shape[1]
+    g = (t[j] - t[i]) * wfd
+    out = np.empty((n, dim))
+    for a in range(dim):
+        ga = g * d[:, a]
+        out[:, a] = (np.bincount(i, masses[j] * ga, n) + np.bincount(j, masses[i] * ga, n)) / rho
+    return out
+
+
+def hoover_heat_rate(i, j, d, wfd, masses, rho, e, conductivity: float, heat_capacity: float) -> np.ndarray:
+    """de/dt (N,) of Hoover's heat flux (paper IV.D): -m sum_j [(Q/rho^2)_i + (Q/rho^2)_j] . grad_i w_ij.
+
+    Q_i = -kappa (grad T)_i with T = e/c (:func:`temperature_gradient`, the first pass); the second pass is
+    the flux divergence.  With unequal masses the pair's partner mass m_j stands for m, so that the pair adds
+    -m_j s to e_dot_i and +m_i s to e_dot_j (s = [(Q/rho^2)_i + (Q/rho^2)_j] . grad_i w_ij): sum m e_dot = 0."""
+    n = len(masses)
+    q = -conductivity * temperature_gradient(i, j, d, wfd, masses, rho, e / heat_capacity)
+    q /= (rho * rho)[:, None]
+    s = np.sum((q[i] + q[j]) * d, axis=1) * wfd
+    return np.bincount(j, masses[i] * s, n) - np.bincount(i, masses[j] * s, n)

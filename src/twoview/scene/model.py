@@ -128,7 +128,10 @@ class SmoothParticles:
     cubic (rho^3 - rho^2), ideal-gas (0.4 rho e, LAMMPS's gamma = 1.4) or tait
     (``eos_params`` c0, rho0); ``density`` summation|continuity (summation uses
     ``density_kernel``); ``viscosity`` Monaghan's alpha; ``conductivity`` the
-    diffusivity D of LAMMPS's sph/heatconduction; ``xsph`` the coefficient of
+    heat-flux coefficient of the ``heat_flux`` form: "lammps" (LAMMPS's
+    sph/heatconduction, ``conductivity`` the diffusivity D of e) or "hoover"
+    (paper IV.D, Q = -kappa grad T with kappa = ``conductivity`` and T = e /
+    ``heat_capacity``, c per unit mass); ``xsph`` the coefficient of
     Monaghan's trick with an ``xsph_mean`` arithmetic|geometric pair density.
     """
 
@@ -140,6 +143,8 @@ class SmoothParticles:
     density_kernel: str = "lucy"
     viscosity: float = 0.0
     conductivity: float = 0.0
+    heat_flux: str = "lammps"
+    heat_capacity: float = 1.0
     xsph: float = 0.0
     xsph_mean: str = "arithmetic"
     kind: str = field(default="spam", init=False)

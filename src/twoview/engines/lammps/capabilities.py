@@ -10,7 +10,8 @@ masses per type.
 Smooth particles: exactly when the scene is LAMMPS's own SPH model (Lucy's
 kernel with h the pair cutoff, the continuity equation, sph/idealgas with
 gamma = 1.4 or sph/taitwater, Monaghan's linear viscosity, optional
-sph/heatconduction, fix sph, equal masses, 2D or 3D), or when it is exactly
+sph/heatconduction (a diffusivity of e: the "lammps" heat flux, not Hoover's
+Q = -kappa grad T), fix sph, equal masses, 2D or 3D), or when it is exactly
 molecular dynamics (:func:`md_equivalent`: inviscid, non-conducting, no
 Monaghan's trick; P = rho^2/2 is Lucy-potential MD, P = rho^3 - rho^2 with Lucy
 summation density is eam/alloy).
@@ -60,6 +61,10 @@ def _sph_reasons(scene, sph) -> list[str]:
         missing.append("Monaghan's trick (XSPH): LAMMPS's SPH package has no XSPH")
     if sph.kernel != "lucy":
         missing.append(f"the {sph.kernel} kernel in the force: the SPH pair styles use Lucy's")
+    if sph.conductivity and sph.heat_flux == "hoover":
+        missing.append("Hoover's heat flux Q = -kappa grad T: LAMMPS's sph/heatconduction is a diffusivity of e")
+    elif sph.conductivity and sph.heat_flux != "lammps":
+        missing.append(f"the heat flux {sph.heat_flux!r}: LAMMPS's sph/heatconduction is a diffusivity of e")
     if sph.density != "continuity":
         missing.append("summation density with Lucy's kernel: sph/rhosum sums with the quartic kernel")
     if sph.eos not in ("ideal-gas", "tait"):

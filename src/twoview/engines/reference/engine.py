@@ -16,7 +16,7 @@ import numpy as np
 
 from ...monitor import Progress, check_energy, energy_scale
 from ...physics.kernels import check_kernel
-from ...physics.spam import EOS
+from ...physics.spam import EOS, HEAT_FLUX
 from ...rundir import format_thermo_row
 from ...scene.model import Box
 from ...space import wrap
@@ -88,6 +88,10 @@ class ReferenceEngine(Engine):
                     reasons.append(bad)
             if s.eos not in EOS:
                 reasons.append(f"no equation of state {s.eos!r}; accepted: {', '.join(EOS)}")
+            if s.heat_flux not in HEAT_FLUX:
+                reasons.append(f"no heat flux {s.heat_flux!r}; accepted: {', '.join(HEAT_FLUX)}")
+            elif s.heat_flux == "hoover" and not s.heat_capacity > 0:
+                reasons.append(f"Hoover's heat flux needs a positive heat capacity (T = e/c), not {s.heat_capacity!r}")
         return reasons
 
     checkpoints = True

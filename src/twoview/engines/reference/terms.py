@@ -19,7 +19,7 @@ from ...neighbors import VerletList
 from ...physics.bonds import harmonic_bond_energy, harmonic_bond_fscalar
 from ...physics.kernels import kernel_self, kernel_w, kernel_wfd
 from ...physics.potentials import make_potential
-from ...physics.spam import density_sum, pressure, sound_speed
+from ...physics.spam import density_sum, hoover_heat_rate, lammps_heat_rate, pressure, sound_speed
 from ...space import minimum_image
 
 
@@ -200,11 +200,10 @@ class SpamTerm:
             f[:, a] += np.bincount(i, fa, n) - np.bincount(j, fa, n)
         de_pair = -0.5 * fpair * dvdr  # per particle, to both i and j
         edot = (np.bincount(i, de_pair, n) + np.bincount(j, de_pair, n)) / m
-        if sph.conductivity:
-            esph = m * e
-            q = 2.0 * m[i] * m[j] / (m[i] + m[j]) * ((rho[i] + rho[j]) / (rho[i] * rho[j])) \
-                * (sph.conductivity * (esph[i] - esph[j]) * wfd)
-            edot = edot + (np.bincount(i, q, n) - np.bincount(j, q, n)) / m
+        if sph.conductivity and sph.heat_flux == "hoover":
+            edot = edot + hoover_heat_rate(i, j, d, wfd, m, rho, e, sph.conductivity, sph.heat_capacity)
+        elif sph.conductivity:
+            edot = edot + lammps_heat_rate(i, j, wfd, m, rho, e, sph.conductivity)
         acc.edot = edot
         if sph.density == "continuity":
             acc.rhodot = np.bincount(i, m[j] * dvdr * wfd, n) + np.bincount(j, m[i] * dvdr * wfd, n)

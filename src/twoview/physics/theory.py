@@ -12,10 +12,11 @@ physics function defined elsewhere in this package.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
-from . import chain, column, lucy_fluid
+from . import chain, column, heat_conduction, lucy_fluid
 
 
 class NotApplicable(ValueError):
@@ -42,6 +43,29 @@ def _hydrostatic_height(c: dict) -> float:
     return column.hydrostatic_height(c["n"] / c["width"], c["g"])["height"]
 
 
+def _heat_rates(c: dict) -> tuple[float, float, float]:
+    """(k h, continuum rate, lattice rate) of a heat-conduction run's context (L = nx, spacing 1)."""
+    k = 2.0 * math.pi * c["mode"] / c["nx"]
+    args = (c["conductivity"], c["rho0"], c["heat_capacity"])
+    return k * c["h"], heat_conduction.continuum_rate(c["form"], k, *args), \
+        heat_conduction.lattice_rate(c["form"], k, c["h"], *args)
+
+
+def _heat_discrete(c: dict) -> float:
+    return heat_conduction.observed_rate(c["integrator"], _heat_rates(c)[2], c["dt"])
+
+
+HEAT_NEXT_ORDERS = 0.1  # the allowance's margin for the (kh)^4 terms and the lattice's fourth moment
+
+
+def _heat_continuum(c: dict) -> tuple[float, float]:
+    kh, exact, _ = _heat_rates(c)
+    expected = heat_conduction.observed_rate(c["integrator"], exact, c["dt"])
+    m = heat_conduction.lattice_factor(c["form"], c["h"])
+    bound = m * heat_conduction.SMOOTHING_COEFFICIENT[c["form"]] * kh * kh + abs(m - 1.0)
+    return expected, (1.0 + HEAT_NEXT_ORDERS) * bound * expected
+
+
 @dataclass(frozen=True)
 class Theory:
     function: Callable[[dict], float | tuple[float, float]]
@@ -59,6 +83,13 @@ THEORIES: dict[str, Theory] = {
                                   "random-phase approximation (physics.lucy_fluid)"),
     "rpa_pe_per_particle": Theory(_rpa("pe_per_particle"), "Phi/N of the 2D Lucy fluid at rho0/4 and E/N in the "
                                   "random-phase approximation (physics.lucy_fluid)"),
+    "heat_conduction_discrete_rate": Theory(_heat_discrete, "decay rate of a sinusoid in smooth particles at rest on "
+                                            "a square lattice: the exact lattice-sum rate, through the integrator's "
+                                            "exact factor per step (physics.heat_conduction)"),
+    "heat_conduction_continuum_rate": Theory(_heat_continuum, "the continuum decay rate D k^2 or kappa k^2/(rho c) "
+                                             "through the integrator's factor per step, with the allowance "
+                                             "1.1 (M2^p C (kh)^2 + |M2^p - 1|) of the discretisation "
+                                             "(physics.heat_conduction)", gives_allowance=True),
     "hydrostatic_height": Theory(_hydrostatic_height, "height of a cold triangular-lattice column of n/width "
                                  "particles per unit width in gravity g (physics.column)"),
 }

@@ -300,3 +300,29 @@ def fig9_figure(path: Path, snapshots: list, series: dict, hydro: dict | None) -
     ax.legend(fontsize=7)
     fig.subplots_adjust(hspace=0.35, wspace=0.4)
     save(fig, path, tight=False)
+
+
+def decay_figure(path: Path, panels: dict) -> None:
+    """Decay of an amplitude, one column per panel (title -> curves ``{"label", "t", "a", "exact", "discrete"}``,
+    amplitudes a/a0): above, a on a log axis with the exact continuum decay; below, |a/exact - 1| and
+    |a/discrete - 1| against time."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, len(panels), figsize=(4.6 * len(panels), 7.0), squeeze=False)
+    for col, (title, curves) in enumerate(panels.items()):
+        top, bottom = axes[0][col], axes[1][col]
+        for n, c in enumerate(curves):
+            colour = f"C{n}"
+            top.semilogy(c["t"], c["a"], "ox+s"[n % 4], ms=4, mfc="none", color=colour, label=c["label"])
+            top.semilogy(c["t"], c["exact"], "-", lw=1, color=colour)
+            bottom.semilogy(c["t"][1:], floor_log(c["a"][1:] / c["exact"][1:] - 1.0), "-", color=colour, lw=1,
+                            label=f"{c['label']}: vs continuum")
+            bottom.semilogy(c["t"][1:], floor_log(c["a"][1:] / c["discrete"][1:] - 1.0), ":", color=colour, lw=1,
+                            label=f"{c['label']}: vs discrete")
+        top.set_title(title, fontsize=9)
+        top.set_xlabel("time")
+        top.set_ylabel("amplitude / initial")
+        top.legend(fontsize=7)
+        bottom.set_xlabel("time")
+        bottom.set_ylabel("|a / a_exact - 1|")
+        bottom.legend(fontsize=6)
+    save(fig, path)

@@ -16,7 +16,7 @@ on i from j is ``fscalar (x_i - x_j)`` with ``fscalar = -(1/r) dphi/dr``) and
 the smooth-particle kernel (``wfd = (1/r) dw/dr = -fscalar``).
 
 The quartic kernel of LAMMPS's ``sph/rhosum`` is w(r < h) = Q_d / h^d (1 - r^2/h^2)^4 with
-Q_2 = 5/pi and Q_3 = 2.1541870227086614782 (LAMMPS's literal constant).
+Q_2 = 5/pi and Q_3 = 2.1541870227086614782 (LAMMPS's literal constants).
 
 Functions of ``r2`` (squared distances) are the engines' fast paths;
 :func:`lucy_wfd_lammps` is Lucy's ``wfd`` in the operation order and with the
@@ -33,7 +33,9 @@ import numpy as np
 from ..errors import InputError
 
 LUCY_NORMALISATION = {1: 5.0 / 4.0, 2: 5.0 / math.pi, 3: 105.0 / (16.0 * math.pi)}
-QUARTIC_NORMALISATION = {2: 5.0 / math.pi, 3: 2.1541870227086614782}
+# The quartic's constants as sph/rhosum writes them (src/SPH/pair_sph_rhosum.cpp): 5/pi to 20 digits, whose double
+# lies one unit in the last place below 5.0 / math.pi, and its 3D constant.
+QUARTIC_NORMALISATION = {2: 1.5915494309189533576, 3: 2.1541870227086614782}
 # LAMMPS's literal constants for Lucy's (1/r) dw/dr h^(d+4) (src/SPH/pair_sph_idealgas.cpp): 60/pi in 2D, 315/(4 pi) in 3D.
 LUCY_WFD_LAMMPS = {2: 19.098593171027440292, 3: 25.066903536973515383}
 KERNELS = ("lucy", "quartic")
@@ -109,9 +111,17 @@ def lucy_lepton(h: float, dim: int = 2) -> str:
 
 
 def quartic_weight_rsq(r2, h: float, dim: int = 2) -> np.ndarray:
-    """The quartic kernel Q_d/h^d (1 - r^2/h^2)^4 for squared distances r2, zero beyond h."""
-    t = np.clip(1.0 - np.asarray(r2) / (h * h), 0.0, None)
-    return QUARTIC_NORMALISATION[dim] / h**dim * t**4
+    """The quartic kernel Q_d/h^d (1 - r^2/h^2)^4 for squared distances r2, zero beyond h.
+
+    In the operation order of LAMMPS's sph/rhosum (t = 1 - r2 ihsq, squared twice), so that both engines round
+    alike."""
+    ihsq = 1.0 / (h * h)
+    t = np.clip(1.0 - np.asarray(r2, float) * ihsq, 0.0, None)
+    t = t * t
+    t = t * t
+    if dim == 3:
+        return QUARTIC_NORMALISATION[3] * t * ihsq * (1.0 / h)
+    return QUARTIC_NORMALISATION[dim] * t * ihsq
 
 
 def quartic_wfd_rsq(r2, h: float, dim: int = 2) -> np.ndarray:

@@ -45,6 +45,8 @@ LAMMPS_OPTIONS: dict[str, Param] = {
     "table_style": Param(str, "LAMMPS table interpolation", choices=("linear", "spline")),
     "table_spacing": Param(str, "pair-table points uniform in r or in r^2", choices=("r", "rsq")),
     "table_inner": Param(float, "inner cutoff of pair tables", gt=0),
+    "neighbor_skin": Param(float, "LAMMPS neighbour skin (0: the deck's default, 0.3 of the cutoff)", ge=0),
+    "atom_sort": Param(bool, "LAMMPS's default spatial sort of the atoms (false: they keep the data file's order)"),
 }
 SECTIONS = {"": {"scene", "name", "title"}, "run": {"integrator", "dt", "time", "steps"},
             "output": {"thermo_every", "dump_every"}, "lammps": set(LAMMPS_OPTIONS)}

@@ -173,6 +173,15 @@ class MirrorWall:
 
 
 @dataclass(frozen=True)
+class FrozenAxes:
+    """The force components along ``axes`` (0-based) are held at zero, after every other force: a quasi-1D tube
+    whose particles stay in their rows (LAMMPS: fix setforce NULL 0.0 0.0)."""
+
+    axes: tuple[int, ...]
+    kind: str = field(default="frozen_axes", init=False)
+
+
+@dataclass(frozen=True)
 class KineticControl:
     """Hold the kinetic energy at N kT (2D) until step ``until_step``: ``mode`` "rescale" (velocities rescaled at
     the end of every step) or "relax" (Berendsen: K relaxes towards N kT with time constant tau)."""
@@ -219,7 +228,9 @@ class LammpsOptions:
     points, ``table_style`` linear|spline, pair tables uniform in ``r`` or
     ``rsq`` (``table_spacing``) from the inner cutoff ``table_inner``; bond
     tables are uniform in r).  The physics is the same either way; the
-    representation sets the force error and the cost.
+    representation sets the force error and the cost.  ``neighbor_skin``
+    (0: 0.3 of the cutoff) and ``atom_sort`` (LAMMPS's spatial sort of the
+    atoms, off by default) change only the order of LAMMPS's sums.
     """
 
     potential: str = "exact"
@@ -227,6 +238,8 @@ class LammpsOptions:
     table_style: str = "spline"
     table_spacing: str = "rsq"
     table_inner: float = 1e-6
+    neighbor_skin: float = 0.0
+    atom_sort: bool = False
 
 
 @dataclass(frozen=True)

@@ -161,7 +161,7 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
         "time": scene.run.time,
         "n_particles": scene.particles.n,
         "dimension": scene.dimension,
-        "parameters": scene.parameters,
+        "parameters": {**scene.parameters, **get_builder(scene.builder).derived_parameters(scene.parameters)},
         "energy": energy_record(thermo),
         "wall_seconds": wall_seconds,
         "force_evaluations": int(force_evaluations),
@@ -171,11 +171,15 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
         "observables": observables,
         "outputs": {"thermo_every": scene.outputs.thermo_every, "dump_every": scene.outputs.dump_every},
     }
+    extra = dict(extra or {})
+    warnings = list(extra.pop("warnings", []))  # what the engine knows about its own representation
     if status == "ok":
         kin = scene.control("kinetic_control")
         warning = energy_warning(thermo, kin.until_step if kin is not None else 0)
         if warning:
-            summary["warnings"] = [warning]
+            warnings.insert(0, warning)
+    if warnings:
+        summary["warnings"] = warnings
     masses = masses_by_type(scene.particles)
     if masses is not None:
         summary["masses_by_type"] = masses

@@ -8,10 +8,11 @@ temp/berendsen) and the lateral release (change_box), integrated by fix nve;
 masses per type.
 
 Smooth particles: exactly when the scene is LAMMPS's own SPH model (Lucy's
-kernel with h the pair cutoff, the continuity equation, sph/idealgas with
-gamma = 1.4 or sph/taitwater, Monaghan's linear viscosity, optional
-sph/heatconduction (a diffusivity of e: the "lammps" heat flux, not Hoover's
-Q = -kappa grad T), fix sph, equal masses, 2D or 3D), or when it is exactly
+kernel with h the pair cutoff; the continuity equation, or summation density
+with the quartic kernel of sph/rhosum; sph/idealgas with gamma = 1.4 or
+sph/taitwater; Monaghan's linear viscosity; optional sph/heatconduction (a
+diffusivity of e: the "lammps" heat flux, not Hoover's Q = -kappa grad T); fix
+sph; masses per type; frozen axes as fix setforce; 2D or 3D), or when it is exactly
 molecular dynamics (:func:`md_equivalent`: inviscid, non-conducting, no
 Monaghan's trick; P = rho^2/2 is Lucy-potential MD, P = rho^3 - rho^2 with Lucy
 summation density is eam/alloy).
@@ -39,6 +40,8 @@ def md_equivalent(scene, sph):
     """
     if sph.xsph or sph.viscosity or sph.conductivity or sph.kernel != "lucy" or scene.run.integrator != "verlet":
         return None
+    if "frozen_axes" in scene.kinds():  # the MD decks have no fix setforce
+        return None
     masses = {float(m) for m in scene.particles.masses}
     if len(masses) != 1 or scene.dimension != 2:
         return None
@@ -65,22 +68,27 @@ def _sph_reasons(scene, sph) -> list[str]:
         missing.append("Hoover's heat flux Q = -kappa grad T: LAMMPS's sph/heatconduction is a diffusivity of e")
     elif sph.conductivity and sph.heat_flux != "lammps":
         missing.append(f"the heat flux {sph.heat_flux!r}: LAMMPS's sph/heatconduction is a diffusivity of e")
-    if sph.density != "continuity":
-        missing.append("summation density with Lucy's kernel: sph/rhosum sums with the quartic kernel")
+    if sph.density == "summation" and sph.density_kernel != "quartic":
+        missing.append(f"summation density with the {sph.density_kernel} kernel: sph/rhosum sums with the quartic "
+                       "kernel (density_kernel = \"quartic\")")
     if sph.eos not in ("ideal-gas", "tait"):
         hint = " (P = rho^2/2 is Lucy-potential MD: run the free-expansion scene on LAMMPS)" \
             if sph.eos == "hoover-ideal" else ""
         missing.append(f"the {sph.eos} equation of state{hint}")
     if scene.run.integrator != "verlet":
         missing.append(f"integrator {scene.run.integrator}: LAMMPS integrates SPH with fix sph (use verlet)")
-    if len({float(m) for m in scene.particles.masses}) > 1:
-        missing.append("unequal masses: the SPH pair styles use per-type masses")
+    missing += _per_type_masses(scene.particles)
     if scene.dimension not in (2, 3):
         missing.append(f"a {scene.dimension}D scene: LAMMPS's SPH kernels are written for 2D and 3D")
-    others = [k for k in scene.kinds() if k != "spam"]
+    others = [k for k in scene.kinds() if k not in ("spam", "frozen_axes")]
     if others:
         missing.append("other interactions beside the smooth particles: " + ", ".join(others))
     return missing
+
+
+def _per_type_masses(p) -> list[str]:
+    return [f"particles of type {t} have different masses; LAMMPS masses are per type"
+            for t in np.unique(p.types) if np.ptp(p.masses[p.types == t]) != 0]
 
 
 def unsupported(scene) -> list[str]:
@@ -95,9 +103,21 @@ def unsupported(scene) -> list[str]:
     if scene.run.integrator != "verlet":
         reasons.append(f"the LAMMPS engine integrates with velocity Verlet (fix nve) only, not {scene.run.integrator}; "
                        "use --integrator verlet, or --engine reference for rk4")
-    for t in np.unique(scene.particles.types):
-        if np.ptp(scene.particles.masses[scene.particles.types == t]) != 0:
-            reasons.append(f"particles of type {t} have different masses; LAMMPS masses are per type")
+    reasons += _per_type_masses(scene.particles)
     if sum(o.kind == "pair" for o in scene.interactions) > 1:
         reasons.append("it writes one pair potential, acting between all particle types")
     return reasons
+
+
+def caveats(scene) -> list[str]:
+    """What a run LAMMPS can express still does differently from the scene's equations (reported as warnings)."""
+    sph = next((o for o in scene.interactions if o.kind == "spam"), None)
+    out = []
+    if sph is not None and sph.viscosity and len(np.unique(scene.particles.types)) > 1 \
+            and md_equivalent(scene, sph) is None:
+        out.append("LAMMPS's sph/idealgas and sph/taitwater set the artificial viscosity only for type pairs "
+                   "i <= j (init_one leaves viscosity[j][i] unset, uninitialised memory): a pair of unlike types "
+                   "that LAMMPS visits from the higher type gets no viscosity in a fresh lmp process (where this "
+                   "deck was run) and an undefined one elsewhere, so the result depends on the atom order; the "
+                   "reference engine applies alpha to every pair")
+    return out

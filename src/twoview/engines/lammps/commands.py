@@ -77,6 +77,16 @@ class Deck:
             (folder / name).write_text(body)
 
 
+def atom_modify(scene) -> str:
+    """Atoms keep the data file's order unless the scene asks for LAMMPS's default spatial sort."""
+    return "atom_modify map array" + ("" if scene.lammps.atom_sort else " sort 0 0.0")
+
+
+def neighbor_skin(scene, default: float) -> float:
+    """The scene's LAMMPS neighbour skin, or ``default`` when it sets none (0)."""
+    return scene.lammps.neighbor_skin or default
+
+
 def embedded_state(scene):
     """(lo, hi, periodic, positions (N, 3) folded into the box, velocities (N, 3), image flags (N, 3))."""
     p = scene.particles

@@ -23,7 +23,7 @@ from ...physics.spam_eam import setfl_text
 from ...safe_text import check_title
 from ...space import minimum_image
 from .capabilities import md_equivalent, unsupported
-from .commands import DUMP_COLUMNS, Deck, embedded_state, num, output_commands
+from .commands import DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands
 from .sph_deck import write_sph_deck
 from .tables import bond_table_text, table_text
 
@@ -122,7 +122,7 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
         f"dimension {dim}",
         "boundary " + " ".join("p" if p else "s" for p in per),
         f"atom_style {'bond' if bonds else 'atomic'}",
-        "atom_modify map array sort 0 0.0",
+        atom_modify(scene),
         "read_data data.lmp",
     ]
     if scene.dimension == 1:
@@ -167,6 +167,7 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
                   "pair_coeff * * spam.eam.alloy " + " ".join(["X"] * int(scene.particles.types.max()))
                   + "   # SPAM, P = rho^3 - rho^2, as an embedded-atom potential"]
         pairs = pairs or [eam]
+    skin = neighbor_skin(scene, skin)
     if bonds and not pairs:
         # No pair style: ghost atoms must still reach every bond partner.  pair_style zero adds no force; it
         # is there because the OPENMP suffix (lmp -sf omp) switches bond styles only when a pair style exists.

@@ -73,7 +73,7 @@ class ReferenceEngine(Engine):
         sph = [o for o in scene.interactions if o.kind == "spam"]
         if sph:
             s = sph[0]
-            others = [k for k in scene.kinds() if k != "spam"]
+            others = [k for k in scene.kinds() if k not in ("spam", "frozen_axes")]
             if others:
                 reasons.append("smooth particles are not combined with: " + ", ".join(others))
             p = scene.particles

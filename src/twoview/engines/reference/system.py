@@ -20,7 +20,9 @@ class System:
         box = box or scene.box
         masses = scene.particles.masses
         objects = (*scene.interactions, *scene.fields, *scene.walls)
-        self.terms = [TERMS[o.kind](o, box, masses) for o in objects]
+        terms = [TERMS[o.kind](o, box, masses) for o in objects]
+        # constraints on the forces (frozen axes) act on the sum of all the others
+        self.terms = sorted(terms, key=lambda t: getattr(t, "constraint", False))
         self.velocity_dependent = any(t.velocity_dependent for t in self.terms)
         self.smooth = any(isinstance(t, SpamTerm) for t in self.terms)
         self.evaluations = 0

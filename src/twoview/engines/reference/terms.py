@@ -138,6 +138,20 @@ class MirrorWallTerm:
         acc.pe += float(np.sum(self.c * dy**self.p))
 
 
+class FrozenAxesTerm:
+    """Sets the force components along the frozen axes to zero (LAMMPS's fix setforce NULL 0.0 0.0): a constraint,
+    applied after every force term."""
+
+    velocity_dependent = False
+    constraint = True
+
+    def __init__(self, frozen, box, masses):
+        self.axes = [a for a in frozen.axes if a < box.dimension]
+
+    def add(self, s: State, acc: Rates) -> None:
+        acc.force[:, self.axes] = 0.0
+
+
 class SpamTerm:
     """The smooth-particle equations of twoview.physics.spam over a Verlet list of range h.
 
@@ -218,4 +232,4 @@ class SpamTerm:
 
 
 TERMS = {"harmonic_bonds": HarmonicBondTerm, "pair": PairTerm, "gravity": GravityTerm,
-         "mirror_wall": MirrorWallTerm, "spam": SpamTerm}
+         "mirror_wall": MirrorWallTerm, "spam": SpamTerm, "frozen_axes": FrozenAxesTerm}

@@ -144,8 +144,8 @@ def test_lammps_refuses_hoovers_heat_flux_and_writes_taits_coefficients():
     text = write_deck(load_scene("heat-conduction", ["rho0=2", "c0=7", "conductivity=0.5"])).text
     # sph/taitwater's coefficients are rho0 c0 alpha h; sph/heatconduction's D h.
     assert "pair_style hybrid/overlay sph/taitwater sph/heatconduction" in text
-    assert "pair_coeff 1 1 sph/taitwater 2.0 7.0 0.0 3.0" in text
-    assert "pair_coeff 1 1 sph/heatconduction 0.5 3.0" in text
+    assert "pair_coeff * * sph/taitwater 2.0 7.0 0.0 3.0" in text
+    assert "pair_coeff * * sph/heatconduction 0.5 3.0" in text
 
 
 def test_lammps_form_matches_lammps_step_for_step(tmp_path):

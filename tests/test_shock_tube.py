@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -9,9 +10,11 @@ import pytest
 
 from twoview.analysis.shock import convergence_order, profile_errors
 from twoview.cli import main
+from twoview.compare import compare_runs
 from twoview.engines import get_engine
 from twoview.engines.lammps.capabilities import caveats, unsupported
 from twoview.engines.lammps.sph_deck import write_sph_deck
+from twoview.engines.reference.system import System
 from twoview.errors import InputError
 from twoview.physics import riemann
 from twoview.physics.kernels import kernel_self, quartic_weight_rsq
@@ -72,8 +75,6 @@ def test_summation_density_is_the_quartic_sum_with_its_self_term():
     # rho_i = sum_j m_j W(r_ij) over all j including i (sph/rhosum), W = 5/(pi h^2)(1 - r^2/h^2)^4: brute force
     scene = load_scene("shock-tube", ["x_min=-6", "x_max=7"])
     p, h = scene.particles, 4.0
-    ref = get_engine("reference")
-    from twoview.engines.reference.system import System
     rho = System(scene).summation_density(p.positions)
     d = p.positions[:, None, :] - p.positions[None, :, :]
     d[..., 1] -= 8.0 * np.round(d[..., 1] / 8.0)  # periodic width 8
@@ -82,14 +83,13 @@ def test_summation_density_is_the_quartic_sum_with_its_self_term():
     assert np.allclose(rho, w @ p.masses, rtol=1e-13, atol=0)
     assert kernel_self("quartic", h, 2) == pytest.approx(5.0 / (np.pi * 16.0), rel=1e-15)
     assert quartic_weight_rsq(np.array([h * h]), h, 2)[0] == 0.0
-    assert not ref.unsupported(scene)
+    assert not get_engine("reference").unsupported(scene)
 
 
 def test_lammps_accepts_quartic_summation_and_refuses_lucy_summation():
     scene = load_scene("shock-tube")
     assert unsupported(scene) == []
     sph = scene.interactions[0]
-    import dataclasses
     lucy = dataclasses.replace(scene, interactions=(dataclasses.replace(sph, density_kernel="lucy"),))
     assert any("sph/rhosum sums with the quartic kernel" in r for r in unsupported(lucy))
     assert isinstance(sph, SmoothParticles) and sph.density == "summation"
@@ -106,7 +106,6 @@ def test_equal_mass_layout_runs_step_for_step_on_both_engines(tmp_path):
     for e in ("reference", "lammps"):
         assert main(["run", "shock-tube", "--engine", e, "--steps", "60", "--dump-every", "20", "-q",
                      "-o", str(tmp_path / e), *sets]) == 0
-    from twoview.compare import compare_runs
     rec, _ = compare_runs(tmp_path / "reference", tmp_path / "lammps")
     # the same equations and update order: rounding only
     assert rec["max_position_difference"] < 1e-12 and rec["max_velocity_difference"] < 1e-12

@@ -38,16 +38,14 @@ def profiles_figure(path: Path, runs: list, left, right, gamma: float, t: float,
     save(fig, path)
 
 
-def convergence_figure(path: Path, series: dict) -> None:
-    """L1 error of the density against the lattice spacing for each group (``series``: name -> [(spacing, L1)])."""
+def convergence_figure(path: Path, series: dict, orders: dict) -> None:
+    """L1 error of the density against the lattice spacing for each group (``series``: name -> [(spacing, L1)],
+    ``orders``: name -> the fitted order or None)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for name, pts in series.items():
         s, e = (np.array(a, float) for a in zip(*sorted(pts)))
-        label = name
-        if len(s) >= 2:
-            slope = np.polyfit(np.log(s), np.log(e), 1)[0]
-            label += f" (order {slope:.2f})"
+        label = name if orders.get(name) is None else f"{name} (order {orders[name]:.2f})"
         ax.loglog(s, e, "o-", label=label)
     ax.set_xlabel("lattice spacing (h = 4 spacings)")
     ax.set_ylabel("L1 error of the density over the wave region")

@@ -154,11 +154,12 @@ class ShockTubeBuilder(SceneBuilder):
             if pts:
                 series[label] = pts
         if series:
-            convergence_figure(ctx.figures_dir / "convergence.png", series)
-            figures.append(("L1 error of the density against the lattice spacing (h = 4 spacings), with the fitted "
-                            "order", "convergence.png"))
             extra["convergence"] = {g: {"points": pts, "order": convergence_order(*zip(*pts))}
                                     for g, pts in series.items()}
+            convergence_figure(ctx.figures_dir / "convergence.png", series,
+                               {g: rec["order"] for g, rec in extra["convergence"].items()})
+            figures.append(("L1 error of the density against the lattice spacing (h = 4 spacings), with the fitted "
+                            "order", "convergence.png"))
             for g, rec in extra["convergence"].items():
                 notes.append(f"{g}: L1(rho) " + ", ".join(f"{e:.4g} at s = {s:g}" for s, e in rec["points"])
                              + (f"; measured order {rec['order']:.2f}" if rec["order"] is not None else ""))

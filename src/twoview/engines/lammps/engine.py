@@ -67,9 +67,9 @@ class LammpsEngine(Engine):
         version = lammps_version()
         label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {ranks})" if ranks > 1 else "")
         deck.write(folder)
-        unset_memory = bool(caveats(scene))
+        notes = caveats(scene)
         try:
-            if ranks > 1 or unset_memory:
+            if ranks > 1 or notes:
                 # The viscosity LAMMPS leaves unset for type pairs i > j is read from uninitialised memory: in a
                 # fresh lmp process it is zero (LAMMPS's own example runs so, on 1 and 4 ranks alike); inside a
                 # process that has allocated before, it is whatever the heap held.  Such decks run in a fresh lmp.
@@ -83,9 +83,9 @@ class LammpsEngine(Engine):
                                    resume=resume)
         except EngineError as err:
             return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
-        notes = {"warnings": caveats(scene)} if caveats(scene) else {}
         return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,
-                         extra={"ranks": ranks, **potential_record(scene, ex.measurements), **notes})
+                         extra={"ranks": ranks, **potential_record(scene, ex.measurements),
+                                **({"warnings": notes} if notes else {})})
 
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
         """Seconds per fix nve step without output (one force evaluation a step)."""

@@ -99,6 +99,10 @@ def test_two_type_viscosity_caveat_only_where_it_applies():
     assert caveats(load_scene("shock-tube"))
     assert not caveats(load_scene("shock-tube", ["layout=equal-mass"]))  # one type
     assert not caveats(load_scene("shock-tube", ["viscosity=0"]))
+    # sph/taitwater's init_one symmetrises its viscosity (src/SPH/pair_sph_taitwater.cpp): no caveat there
+    scene = load_scene("shock-tube")
+    tait = dataclasses.replace(scene.interactions[0], eos="tait", eos_params=(("c0", 10.0), ("rho0", 1.0)))
+    assert not caveats(dataclasses.replace(scene, interactions=(tait,)))
 
 
 def test_equal_mass_layout_runs_step_for_step_on_both_engines(tmp_path):

@@ -52,6 +52,8 @@ PARAMETERS = {
     "x_min": Param(float, "left end of the tube (a free surface)"),
     "x_max": Param(float, "right end of the tube (a free surface)"),
     "viscosity": Param(float, "Monaghan's artificial-viscosity alpha (LAMMPS's example: 0.75)", ge=0),
+    "conductivity": Param(float, "diffusivity D of e (sph/heatconduction): an artificial conductivity that relaxes "
+                          "the pressure blip at the contact; 0 in LAMMPS's example", ge=0),
     "layout": Param(str, "equal-spacing: one lattice, masses rho s^2 per type (LAMMPS's example); equal-mass: one "
                     "type, the right lattice k times coarser, rho_left/rho_right = k^2", choices=LAYOUTS),
 }
@@ -110,7 +112,7 @@ class ShockTubeBuilder(SceneBuilder):
         v = np.column_stack([u, np.zeros_like(u)])
         e = riemann.internal_energy(rho, p, GAMMA)  # per unit mass
         sph = SmoothParticles(kernel="lucy", h=h, eos="ideal-gas", density="summation", density_kernel="quartic",
-                              viscosity=params["viscosity"])
+                              viscosity=params["viscosity"], conductivity=params["conductivity"])
         box = Box(lo=(k0 * s - 0.5 * s, -0.5 * rows * s), hi=(k1 * s + 0.5 * s, 0.5 * rows * s),
                   periodic=(False, True))
         return Built(box=box, particles=Particles.create(x, v, masses, types=types, density=rho, energy=e),

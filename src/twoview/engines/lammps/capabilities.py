@@ -113,9 +113,8 @@ def caveats(scene) -> list[str]:
     """What a run LAMMPS can express still does differently from the scene's equations (reported as warnings)."""
     sph = next((o for o in scene.interactions if o.kind == "spam"), None)
     out = []
-    if sph is not None and sph.viscosity and len(np.unique(scene.particles.types)) > 1 \
-            and md_equivalent(scene, sph) is None:
-        out.append("LAMMPS's sph/idealgas and sph/taitwater set the artificial viscosity only for type pairs "
+    if sph is not None and sph.eos == "ideal-gas" and sph.viscosity and len(np.unique(scene.particles.types)) > 1:
+        out.append("LAMMPS's sph/idealgas sets the artificial viscosity only for type pairs "
                    "i <= j (init_one leaves viscosity[j][i] unset, uninitialised memory): a pair of unlike types "
                    "that LAMMPS visits from the higher type gets no viscosity in a fresh lmp process (where this "
                    "deck was run) and an undefined one elsewhere, so the result depends on the atom order; the "

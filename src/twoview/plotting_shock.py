@@ -39,7 +39,7 @@ def profiles_figure(path: Path, runs: list, left, right, gamma: float, t: float,
 
 
 def convergence_figure(path: Path, series: dict, orders: dict) -> None:
-    """L1 error of the density against the lattice spacing for each group (``series``: name -> [(spacing, L1)],
+    """L1 error of the density against the kernel range h for each group (``series``: name -> [(h, L1)],
     ``orders``: name -> the fitted order or None)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 4.2))
@@ -47,7 +47,7 @@ def convergence_figure(path: Path, series: dict, orders: dict) -> None:
         s, e = (np.array(a, float) for a in zip(*sorted(pts)))
         label = name if orders.get(name) is None else f"{name} (order {orders[name]:.2f})"
         ax.loglog(s, e, "o-", label=label)
-    ax.set_xlabel("lattice spacing (h = 4 spacings)")
+    ax.set_xlabel("kernel range h (lattice spacing h^2 / 16)")
     ax.set_ylabel("L1 error of the density over the wave region")
     ax.legend(fontsize=8)
     save(fig, path)

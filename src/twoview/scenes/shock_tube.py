@@ -149,9 +149,9 @@ class ShockTubeBuilder(SceneBuilder):
                 figures.append((f"{case}: SPH particles (density, velocity, pressure, internal energy) against the "
                                 f"exact Riemann solution at t = {runs[0].scene.run.time:g}", name))
         series = {}
-        for label, names in (("LAMMPS's example states", ("lammps", "lammps-half-spacing", "lammps-quarter-spacing")),
-                             ("Sod", ("sod-lammps", "sod-lammps-half-spacing", "sod-lammps-quarter-spacing"))):
-            pts = [(ctx.runs[n].scene.parameters["spacing"], ctx.runs[n].summary["observables"]["rho_l1"])
+        for label, names in (("LAMMPS's example states", ("lammps", "lammps-finer", "lammps-finest")),
+                             ("Sod", ("sod-lammps", "sod-lammps-finer", "sod-lammps-finest"))):
+            pts = [(_h(ctx.runs[n].scene.parameters), ctx.runs[n].summary["observables"]["rho_l1"])
                    for n in names if n in ctx.runs and ctx.runs[n].summary.get("status") == "ok"]
             if pts:
                 series[label] = pts
@@ -160,10 +160,10 @@ class ShockTubeBuilder(SceneBuilder):
                                     for g, pts in series.items()}
             convergence_figure(ctx.figures_dir / "convergence.png", series,
                                {g: rec["order"] for g, rec in extra["convergence"].items()})
-            figures.append(("L1 error of the density against the lattice spacing (h = 4 spacings), with the fitted "
+            figures.append(("L1 error of the density against the kernel range h (spacing = h^2/16), with the fitted "
                             "order", "convergence.png"))
             for g, rec in extra["convergence"].items():
-                notes.append(f"{g}: L1(rho) " + ", ".join(f"{e:.4g} at s = {s:g}" for s, e in rec["points"])
+                notes.append(f"{g}: L1(rho) " + ", ".join(f"{e:.4g} at h = {s:.3g}" for s, e in rec["points"])
                              + (f"; measured order {rec['order']:.2f}" if rec["order"] is not None else ""))
         for a, b in (("equal-mass-reference", "equal-mass-lammps"),):
             if a in ctx.runs and b in ctx.runs:
@@ -219,15 +219,18 @@ def final_profile(run):
     return f.x[k, 0], f.v[k, 0], rho[k], (GAMMA - 1.0) * rho[k] * e[k], e[k]
 
 
-@measurement("shock-tube.order", "measured order of convergence of an observable (e.g. rho_l1) with the lattice "
-             "spacing: least-squares slope of log error against log spacing over the runs", runs="group",
-             of=(str, "rho_l1"))
-def _m_order(ctx, runs, of="rho_l1"):
-    pts = [(r.scene.parameters["spacing"], (r.summary.get("observables") or {}).get(of)) for r in runs]
+@measurement("shock-tube.order", "measured order of convergence of an observable (e.g. rho_l1) with the kernel range h "
+             "(against = \"h\") or the lattice spacing: least-squares slope of log error against log h or spacing over "
+             "the runs", runs="group", of=(str, "rho_l1"), against=(str, "h"))
+def _m_order(ctx, runs, of="rho_l1", against="h"):
+    if against not in ("h", "spacing"):
+        raise InputError(f"shock-tube.order: against must be h or spacing, got {against!r}")
+    pts = [(_h(r.scene.parameters) if against == "h" else r.scene.parameters["spacing"],
+            (r.summary.get("observables") or {}).get(of)) for r in runs]
     usable = [(s, e) for s, e in pts if e is not None]
     order = convergence_order(*zip(*usable)) if len(usable) >= 2 else None
     return [Measured(None, order, run_context(runs[0]),
-                     note=f"{of}: " + ", ".join(f"{e:.4g} at spacing {s:g}" for s, e in usable))]
+                     note=f"{of}: " + ", ".join(f"{e:.4g} at {against} = {s:g}" for s, e in usable))]
 
 
 BUILDER = ShockTubeBuilder()

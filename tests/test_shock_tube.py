@@ -71,6 +71,13 @@ def test_example_scene_matches_the_example_setup():
     assert "2 atom types" in write_sph_deck(scene).data
 
 
+def test_conductivity_adds_lammps_heat_conduction_to_the_deck():
+    deck = write_sph_deck(load_scene("shock-tube", ["conductivity=0.5"])).text
+    assert "pair_style hybrid/overlay sph/rhosum 1 sph/idealgas sph/heatconduction" in deck
+    assert "pair_coeff * * sph/heatconduction 0.5 4.0" in deck
+    assert "sph/heatconduction" not in write_sph_deck(load_scene("shock-tube")).text
+
+
 def test_summation_density_is_the_quartic_sum_with_its_self_term():
     # rho_i = sum_j m_j W(r_ij) over all j including i (sph/rhosum), W = 5/(pi h^2)(1 - r^2/h^2)^4: brute force
     scene = load_scene("shock-tube", ["x_min=-6", "x_max=7"])

@@ -179,3 +179,27 @@ def test_convergence_order_is_the_log_log_slope():
     assert convergence_order(s, 0.03 * s) == pytest.approx(1.0, rel=1e-12)
     assert convergence_order(s, 0.03 * s ** 0.5) == pytest.approx(0.5, rel=1e-12)
     assert convergence_order([1.0], [0.1]) is None and convergence_order(s, [0.0, 0.0, 0.0]) is None
+
+
+def test_profile_errors_region_and_refusals():
+    t, x0, h = 20.0, 0.5, 4.0
+    fronts = riemann.wave_fronts(LEFT, RIGHT, 1.4, t, x0)
+    lo, hi = fronts["left_head"] - 2 * h, fronts["right_head"] + 2 * h
+    x = np.array([lo - 1e-9, lo, 0.0, hi, hi + 1e-9])  # the region's ends belong to it
+    rho, u, p = riemann.solution(LEFT, RIGHT, 1.4, x, t, x0)
+    out = profile_errors(x, rho, u, p, np.ones(5), 8.0, LEFT, RIGHT, 1.4, t, x0, 2 * h, h)
+    assert out["region"] == pytest.approx([lo, hi], rel=1e-15) and out["n_in_region"] == 3
+    for k, name in enumerate(("x", "rho", "u", "p", "volume")):
+        arrays = [x.copy(), rho.copy(), u.copy(), p.copy(), np.ones(5)]
+        arrays[k][2] = np.nan
+        with pytest.raises(ValueError, match=f"non-finite {name}:"):
+            profile_errors(*arrays, 8.0, LEFT, RIGHT, 1.4, t, x0, 2 * h, h)
+    with pytest.raises(ValueError, match="no particle lies in the wave region"):
+        profile_errors(np.array([500.0]), *(np.ones(1),) * 4, 8.0, LEFT, RIGHT, 1.4, t, x0, 2 * h, h)
+
+
+def test_convergence_order_leaves_out_unusable_points():
+    # a zero spacing or a zero / non-finite error has no logarithm: the slope uses the other points
+    assert convergence_order([0.0, 1.0, 0.5], [0.1, 0.04, 0.02]) == pytest.approx(1.0, rel=1e-12)
+    assert convergence_order([1.0, 0.5, 0.25], [0.04, 0.02, np.inf]) == pytest.approx(1.0, rel=1e-12)
+    assert convergence_order([1.0, 1.0], [0.04, 0.02]) is None  # no spread in the spacing

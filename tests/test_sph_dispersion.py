@@ -53,7 +53,7 @@ def test_the_reference_engine_rings_at_the_lattice_frequency_not_the_continuum_o
     sph = SmoothParticles(kernel="lucy", h=h, eos="ideal-gas", density="summation", density_kernel="lucy")
     scene = dataclasses.replace(
         base, dimension=1, box=Box(lo=(0.0,), hi=(float(n),), periodic=(True,)), fields=(), interactions=(sph,),
-        particles=Particles.create(x, 1e-4 * np.sin(k * x), 1.0, density=1.0, energy=2.5),
+        particles=Particles.create(x, 1e-4 * np.sin(k * x), 1.0, density=1.0, energy=2.0),
         outputs=dataclasses.replace(base.outputs, dump_every=10, thermo_every=100))
     assert run_scene(scene, tmp_path / "wave", "reference", progress=False)["status"] == "ok"
     t, a = [], []
@@ -62,7 +62,17 @@ def test_the_reference_engine_rings_at_the_lattice_frequency_not_the_continuum_o
         a.append(2.0 / n * np.sum(f.columns["vx"] * np.sin(k * f.columns["x"])))
     (_, omega), _ = curve_fit(lambda t, amp, w: amp * np.cos(w * t), np.array(t), np.array(a), p0=[1e-4, k])
     rho = 1.0 / h * (1.25 + 2 * float(np.sum(lucy_weight(np.arange(1, 10.0), h, 1)) * h))  # m sum w, m = 1
-    pressure = 0.4 * rho * 2.5
+    pressure = 0.4 * rho * 2.0  # P/rho = 0.8: the pressure term and c^2 enter apart
     assert omega == pytest.approx(dispersion(k, 1.0, h, rho, pressure), rel=2e-4)
     c = math.sqrt(1.4 * pressure / rho)
     assert abs(omega / (c * k) - 1.0) > 0.07  # the continuum's omega = c k is 8-11 % off here
+
+
+def test_dispersion_scales_with_the_lattice_and_refuses_an_empty_kernel():
+    # lengths scaled by D at a fixed sound speed: omega(k; D, h) = omega(k D; 1, h / D) / D
+    assert dispersion(0.2, 0.5, 2.0, 1.0, 0.8) == pytest.approx(dispersion(0.1, 1.0, 4.0, 1.0, 0.8) / 0.5, rel=1e-13)
+    # long waves: omega / k -> c times the long-wave factor
+    c = math.sqrt(1.4 * 0.8)
+    assert dispersion(1e-4, 1.0, 4.0, 1.0, 0.8) / 1e-4 == pytest.approx(c * sound_speed_factor(4.0), rel=1e-6)
+    with pytest.raises(ValueError, match="h / spacing must be positive"):
+        lattice_sums(0.0)

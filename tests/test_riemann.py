@@ -220,6 +220,8 @@ def test_initial_step_and_shapes():
     x = np.array([[-0.5, 0.0], [0.25, -1e-12]])
     rho, u, p = solution(*T123, G, x, 0.0)
     assert np.array_equal(rho, [[1.0, 1.0], [1.0, 1.0]]) and np.array_equal(u, [[-2.0, 2.0], [2.0, -2.0]])
+    rho, u, p = solution(*SOD, G, x, 0.0)  # t = 0: the initial step itself, x < x0 left
+    assert np.array_equal(rho, [[1.0, 0.125], [0.125, 1.0]]) and np.array_equal(p, [[1.0, 0.1], [0.1, 1.0]])
     rho, u, p = solution(*SOD, G, x, 0.1)
     assert rho.shape == u.shape == p.shape == (2, 2)
     assert internal_energy(1.0, 1.0, G) == pytest.approx(2.5, rel=1e-15)  # 1 / (0.4 * 1)
@@ -266,5 +268,29 @@ def test_invalid_input_raises(left, right, gamma, problem):
 def test_unconverged_newton_raises_and_negative_time():
     with pytest.raises(InputError, match="not converged"):
         star_region(*SOD, G, max_iter=1)
-    with pytest.raises(InputError, match="time"):
-        solution(*SOD, G, np.zeros(2), -1.0)
+    for t in (-1.0, float("inf"), float("nan")):
+        with pytest.raises(InputError, match=r"time must be >= 0 and finite; got"):
+            solution(*SOD, G, np.zeros(2), t)
+    # the vacuum message quotes both sides of the condition: 5 (2 sqrt(0.56)) = 7.48331 <= 10
+    with pytest.raises(InputError, match=r"7\.48331 <= uR - uL = 10"):
+        star_region(State(1.0, -5.0, 0.4), State(1.0, 5.0, 0.4), G)
+    with pytest.raises(InputError, match="left velocity must be finite"):
+        star_region(State(1.0, float("inf"), 1.0), SOD[1], G)
+
+
+@pytest.mark.parametrize("problem", ALL + [(State(1.0, 1.0, 1.0), State(1.0, -1.0, 1.0)),
+                                      (State(1.0, -0.5, 1.0), State(1.0, 0.5, 1.0))])
+def test_newton_converges_quadratically_from_its_estimates(problem):
+    # From the two-rarefaction estimate (exact when both waves are fans) or the linearised two-shock estimate,
+    # Newton's quadratic convergence reaches |dp|/p < 1e-12 in at most 6 steps on these problems (3 to 6 measured;
+    # a bisection of the bracket alone would need ~40).  A wrong estimate, derivative sign or bracket update
+    # shows up as more steps, which max_iter turns into an error.
+    left, right = problem
+    star = star_region(left, right, G, max_iter=6)
+    assert abs(star.p - star_region(left, right, G, tol=1e-14).p) <= 1e-11 * star.p
+
+
+def test_two_fans_need_one_step():
+    # both waves rarefactions: the two-rarefaction estimate is the root itself (Toro eq. 4.46), one step confirms it
+    star = star_region(State(1.0, -0.5, 1.0), State(1.0, 0.5, 1.0), G, max_iter=1)
+    assert star.left_wave == star.right_wave == "rarefaction" and star.u == pytest.approx(0.0, abs=1e-15)

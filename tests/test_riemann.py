@@ -294,3 +294,11 @@ def test_two_fans_need_one_step():
     # both waves rarefactions: the two-rarefaction estimate is the root itself (Toro eq. 4.46), one step confirms it
     star = star_region(State(1.0, -0.5, 1.0), State(1.0, 0.5, 1.0), G, max_iter=1)
     assert star.left_wave == star.right_wave == "rarefaction" and star.u == pytest.approx(0.0, abs=1e-15)
+
+
+def test_wave_fronts_at_the_start_and_bad_times():
+    # at t = 0 every front sits at the diaphragm
+    assert set(wave_fronts(*SOD, G, 0.0, 0.5).values()) == {0.5}
+    for t in (-1.0, float("inf")):
+        with pytest.raises(InputError, match="time must be >= 0 and finite"):
+            wave_fronts(*SOD, G, t)

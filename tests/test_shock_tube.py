@@ -156,6 +156,8 @@ def test_profile_errors_of_the_exact_solution_and_of_a_shifted_one():
     # total variation of the exact density: monotone from 1 to 0.25, so TV = 0.75 and the bound is h 0.75 / L
     length = fronts["right_head"] - fronts["left_head"]
     assert exact["rho"]["l1_bound"] == pytest.approx(h * 0.75 / length, rel=1e-9)
+    # u rises from 0 to u* through the fan and falls back to 0 at the shock: TV(u) = 2 u*
+    assert exact["u"]["l1_bound"] == pytest.approx(h * 2 * star.u / length, rel=1e-9)
     assert exact["length"] == pytest.approx(length) and star.p == pytest.approx(0.48212, abs=5e-6)
 
 

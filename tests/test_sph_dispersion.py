@@ -74,5 +74,6 @@ def test_dispersion_scales_with_the_lattice_and_refuses_an_empty_kernel():
     # long waves: omega / k -> c times the long-wave factor
     c = math.sqrt(1.4 * 0.8)
     assert dispersion(1e-4, 1.0, 4.0, 1.0, 0.8) / 1e-4 == pytest.approx(c * sound_speed_factor(4.0), rel=1e-6)
+    assert lattice_sums(0.5) == (0.0, 0.0)  # no neighbour inside the kernel: both sums empty
     with pytest.raises(ValueError, match="h / spacing must be positive"):
         lattice_sums(0.0)

@@ -65,14 +65,18 @@ def test_capabilities_name_every_reason(tmp_path):
     assert reference.unsupported(xsph) == []
     assert any("rk4" in r for r in reference.unsupported(dataclasses.replace(
         xsph, run=dataclasses.replace(xsph.run, integrator="verlet"))))
-    # Smooth particles with gravity: the reference has both terms but does not combine them (yet).
+    # Smooth particles with gravity: the reference combines the two terms; LAMMPS's SPH route does not have it.
     gas = load_scene("sph-gas", ["n=256"])
     heavy = dataclasses.replace(gas, fields=(Gravity(0.5),))
-    assert any("gravity" in r for r in reference.unsupported(heavy))
+    assert reference.unsupported(heavy) == []
     assert any("gravity" in r for r in lammps.unsupported(heavy))
-    with pytest.raises(EngineUnavailable, match="gravity"):
-        run_scene(heavy, tmp_path / "h", "reference", progress=False)
-    assert not (tmp_path / "h").exists()  # refused before anything was written
+    # ... but not with a pair potential: that is refused by name, before anything is written
+    paired = dataclasses.replace(gas, interactions=(*gas.interactions, load_scene("free-expansion", ["n=256"])
+                                                    .interactions[0]))
+    assert any("not combined with: pair" in r for r in reference.unsupported(paired))
+    with pytest.raises(EngineUnavailable, match="pair"):
+        run_scene(paired, tmp_path / "h", "reference", progress=False)
+    assert not (tmp_path / "h").exists()
 
 
 def test_one_dimensional_smooth_particles_are_refused_by_lammps_and_by_the_quartic_kernel():

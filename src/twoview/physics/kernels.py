@@ -64,6 +64,12 @@ def lucy_dwdr(r, h: float, dim: int = 2):
     return -12.0 * lucy_constant(h, dim) / h * s * t**2
 
 
+def lucy_d2wdr2(r, h: float, dim: int = 2):
+    """d2w/dr2 = -12 C_d/h^(d+2) (1 - r/h)(1 - 3 r/h), zero beyond h."""
+    s, t = _inside(r, h)
+    return -12.0 * lucy_constant(h, dim) / (h * h) * t * (1.0 - 3.0 * s)
+
+
 def lucy_fscalar(r, h: float, dim: int = 2):
     """-(1/r) dw/dr = 12 C_d/h^(d+2) (1 - r/h)^2 for r < h, else 0."""
     _, t = _inside(r, h)

@@ -132,7 +132,8 @@ class SmoothParticles:
     sph/heatconduction, ``conductivity`` the diffusivity D of e) or "hoover"
     (paper IV.D, Q = -kappa grad T with kappa = ``conductivity`` and T = e /
     ``heat_capacity``, c per unit mass); ``xsph`` the coefficient of
-    Monaghan's trick with an ``xsph_mean`` arithmetic|geometric pair density.
+    Monaghan's trick with an ``xsph_mean`` arithmetic|geometric pair density; ``surface_tension`` the kappa of
+    Hoover's surface energy kappa sum_i |grad_i rho_i|^2 (section VI; physics.surface_tension, Lucy's weight).
     """
 
     kernel: str
@@ -147,6 +148,7 @@ class SmoothParticles:
     heat_capacity: float = 1.0
     xsph: float = 0.0
     xsph_mean: str = "arithmetic"
+    surface_tension: float = 0.0
     kind: str = field(default="spam", init=False)
 
     @property

@@ -38,7 +38,8 @@ def md_equivalent(scene, sph):
     P = rho^3 - rho^2 with Lucy summation density: eam/alloy (physics.spam_eam).  Both integrate with fix nve,
     which is the reference's fix-sph scheme when forces depend on x only.
     """
-    if sph.xsph or sph.viscosity or sph.conductivity or sph.kernel != "lucy" or scene.run.integrator != "verlet":
+    if sph.xsph or sph.viscosity or sph.conductivity or sph.surface_tension or sph.kernel != "lucy" \
+            or scene.run.integrator != "verlet":
         return None
     if "frozen_axes" in scene.kinds():  # the MD decks have no fix setforce
         return None
@@ -62,6 +63,8 @@ def _sph_reasons(scene, sph) -> list[str]:
     missing = []
     if sph.xsph:
         missing.append("Monaghan's trick (XSPH): LAMMPS's SPH package has no XSPH")
+    if sph.surface_tension:
+        missing.append("the surface energy kappa sum |grad rho|^2: no LAMMPS deck writes it yet")
     if sph.kernel != "lucy":
         missing.append(f"the {sph.kernel} kernel in the force: the SPH pair styles use Lucy's")
     if sph.conductivity and sph.heat_flux == "hoover":

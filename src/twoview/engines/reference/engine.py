@@ -73,13 +73,15 @@ class ReferenceEngine(Engine):
         sph = [o for o in scene.interactions if o.kind == "spam"]
         if sph:
             s = sph[0]
-            others = [k for k in scene.kinds() if k not in ("spam", "frozen_axes")]
+            others = [k for k in scene.kinds() if k not in ("spam", "frozen_axes", "gravity", "mirror_wall")]
             if others:
                 reasons.append("smooth particles are not combined with: " + ", ".join(others))
             p = scene.particles
             if p.energy is None or (s.density == "continuity" and p.density is None):
                 reasons.append("smooth particles need an initial internal energy (and density, for the "
                                "continuity equation)")
+            if s.surface_tension and s.kernel != "lucy":
+                reasons.append("the surface energy kappa |grad rho|^2 is written for Lucy's weight (kernel = \"lucy\")")
             if s.xsph and scene.run.integrator != "rk4":
                 reasons.append("Monaghan's trick (xsph) moves particles with a smoothed velocity: use integrator rk4")
             for kind in {s.kernel, s.density_kernel}:

@@ -20,6 +20,7 @@ from ...physics.bonds import harmonic_bond_energy, harmonic_bond_fscalar
 from ...physics.kernels import kernel_self, kernel_w, kernel_wfd
 from ...physics.potentials import make_potential
 from ...physics.spam import density_sum, hoover_heat_rate, lammps_heat_rate, pressure, sound_speed
+from ...physics.surface_tension import surface_energy_and_forces
 from ...space import minimum_image
 
 
@@ -209,6 +210,10 @@ class SpamTerm:
             coef = coef + np.where(dvdr < 0.0, -sph.viscosity * (c[i] + c[j]) * mu / (rho[i] + rho[j]), 0.0)
         fpair = -m[i] * m[j] * coef * wfd
         f = acc.force
+        if sph.surface_tension:
+            es, fs = surface_energy_and_forces(i, j, d, r2, m, h, sph.surface_tension, self.dim)
+            f += fs
+            acc.pe += es
         for a in range(self.dim):
             fa = fpair * d[:, a]
             f[:, a] += np.bincount(i, fa, n) - np.bincount(j, fa, n)

@@ -115,12 +115,62 @@ def test_rk4_energy_error_with_the_surface_energy_converges_at_second_order(tmp_
     assert max(e) < 1e-6
 
 
-def test_lammps_refuses_the_surface_energy_and_md_does_not_absorb_it():
-    scene = _blob(0.05, 10)
+def test_lammps_writes_the_surface_energy_only_where_it_is_exact():
+    scene = dataclasses.replace(_blob(0.05, 10), run=dataclasses.replace(_blob(0.05, 10).run, integrator="verlet"))
     sph = scene.interactions[0]
-    assert md_equivalent(dataclasses.replace(scene, run=dataclasses.replace(scene.run, integrator="verlet")),
-                         sph) is None
-    assert any("surface energy" in r for r in unsupported(scene))
+    route, offset = md_equivalent(scene, sph)
+    assert route.interactions[0].kind == "eam" and route.interactions[0].surface_tension == 0.1 and offset == 0.0
+    assert not unsupported(scene)
+    # P = rho^2/2 has no exact MD form with the surface energy, and meam/spline maps one type to each element
+    ideal = dataclasses.replace(scene, interactions=(dataclasses.replace(sph, eos="hoover-ideal"),))
+    assert md_equivalent(ideal, ideal.interactions[0]) is None
+    assert any("surface energy" in r for r in unsupported(ideal))
+    two = dataclasses.replace(scene, particles=dataclasses.replace(scene.particles,
+                                                                   types=1 + (np.arange(36) % 2)))
+    assert md_equivalent(two, sph) is None
     assert not get_engine("reference").unsupported(scene)
     quartic = dataclasses.replace(scene, interactions=(dataclasses.replace(sph, kernel="quartic"),))
     assert any("written for Lucy's weight" in r for r in get_engine("reference").unsupported(quartic))
+
+
+def test_meam_spline_file_holds_the_mapping():
+    from twoview.physics.spam_eam import meam_spline_text, surface_phi
+    h, m, kappa = 3.0, 0.25, 0.1
+    lines = meam_spline_text(h, m, kappa, knots=11).splitlines()
+    assert lines[1] == "meam/spline 1 X"
+    # five splines: phi (11 knots), rho, U, f, g (2 knots each)
+    assert [lines[k] for k in (2, 16, 21, 26, 31)] == ["spline3eq"] * 5
+    phi = np.array([[float(v) for v in row.split()] for row in lines[5:16]])
+    r = np.linspace(0, h, 11)
+    # phi = 2 kappa m^2 w'^2, with Lucy's w' = -12 C q (1 - q)^2 / h, C = 5 / (pi h^2)
+    c = 5.0 / (np.pi * h * h)
+    q = r / h
+    assert np.allclose(phi[:, 1], 2 * kappa * m * m * (12 * c * q * (1 - q) ** 2 / h) ** 2, rtol=1e-14, atol=1e-300)
+    assert np.allclose(surface_phi(r, h, m, kappa), phi[:, 1], rtol=1e-14, atol=1e-300)
+    # f = m w': end slopes m w''(0) = -12 m C / h^2 and 0
+    assert [float(v) for v in lines[28].split()] == pytest.approx([-12 * m * c / h**2, 0.0], rel=1e-14)
+    # U(n) = 2 kappa n (slopes 2 kappa at both ends), g(c) = c
+    assert [float(v) for v in lines[23].split()] == pytest.approx([2 * kappa, 2 * kappa], rel=1e-14)
+    assert [float(v.split()[1]) for v in lines[34:36]] == [-1.0, 1.0]
+    with pytest.raises(ValueError):
+        meam_spline_text(h, m, kappa, knots=1)
+
+
+def test_lammps_surface_energy_matches_the_reference_step_for_step(tmp_path):
+    from twoview.compare import compare_runs
+    base = _blob(0.05, 50)
+    scene = dataclasses.replace(base, run=dataclasses.replace(base.run, integrator="verlet"),
+                                outputs=dataclasses.replace(base.outputs, dump_every=10, thermo_every=10))
+    for eng in ("reference", "lammps"):
+        assert run_scene(scene, tmp_path / eng, eng, progress=False)["status"] == "ok"
+    rec, _ = compare_runs(tmp_path / "reference", tmp_path / "lammps")
+    # the same equations; LAMMPS's only approximation is the interpolation of its tables (setfl f and F, 30001
+    # r points; meam/spline phi, 5001 knots: ~1e-10 of the force each) and rounding: measured 1.3e-12 after 50
+    # steps of velocity Verlet
+    assert rec["max_position_difference"] < 1e-9
+    # without the surface energy the trajectories part by far more than that: the term is in the deck
+    plain = dataclasses.replace(scene, interactions=(dataclasses.replace(scene.interactions[0], surface_tension=0.0),))
+    assert run_scene(plain, tmp_path / "plain", "lammps", progress=False)["status"] == "ok"
+    assert compare_runs(tmp_path / "plain", tmp_path / "lammps")[0]["max_position_difference"] > 1e-4
+    deck = (tmp_path / "lammps" / "in.lmp").read_text()
+    assert "pair_style hybrid/overlay eam/alloy meam/spline" in deck

@@ -17,6 +17,7 @@ Hooks
     :meth:`build`              parameters -> :class:`Built` (box, particles, interactions, fields, walls)
     :meth:`controls`           what acts on the run itself (kinetic-energy control, release), default none
     :meth:`default_time`       the duration when the scene file sets neither time nor steps, default none
+    :meth:`default_dt`         the timestep when the scene file sets none (e.g. scaled with resolution), default none
     :meth:`derived_parameters` quantities that follow from the parameters, recorded beside them, default none
     :meth:`observables`        pure function of the scene, the final frame and the thermo columns, default {}
     :meth:`analyses`           run-directory measurements the run workflow makes after the run, default none
@@ -89,6 +90,10 @@ class SceneBuilder:
 
     def default_time(self, params: dict) -> float | None:
         """Duration used when the scene file sets neither time nor steps. Default: none (the file must say)."""
+        return None
+
+    def default_dt(self, params: dict) -> float | None:
+        """Timestep used when the scene file sets none. Default: none (the file must say)."""
         return None
 
     def derived_parameters(self, params: dict) -> dict:

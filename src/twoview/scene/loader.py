@@ -47,6 +47,9 @@ LAMMPS_OPTIONS: dict[str, Param] = {
     "table_inner": Param(float, "inner cutoff of pair tables", gt=0),
     "neighbor_skin": Param(float, "LAMMPS neighbour skin (0: the deck's default, 0.3 of the cutoff)", ge=0),
     "atom_sort": Param(bool, "LAMMPS's default spatial sort of the atoms (false: they keep the data file's order)"),
+    "surface_route": Param(str, "LAMMPS route of the smooth particles' surface energy: meam/spline in the deck, a "
+                           "NumPy fix external in-process on one rank, or auto (external in-process)",
+                           choices=("auto", "meam-spline", "external")),
 }
 SECTIONS = {"": {"scene", "name", "title"}, "run": {"integrator", "dt", "time", "steps"},
             "output": {"thermo_every", "dump_every"}, "lammps": set(LAMMPS_OPTIONS)}
@@ -150,6 +153,8 @@ def resolve(builder: SceneBuilder, default_name: str, data: dict, path: Path, se
     typed = {k: COMMON[k][1].coerce(k, v) for k, v in values.items()}
     params = {k: params_decl[k].coerce(k, pvalues[k]) for k in params_decl}
     lammps = LammpsOptions(**{k: LAMMPS_OPTIONS[k].coerce(f"lammps.{k}", v) for k, v in lvalues.items()})
+    if "dt" not in typed and builder.default_dt(params) is not None:
+        typed["dt"] = builder.default_dt(params)
     for need in ("integrator", "dt"):
         if need not in typed:
             raise InputError(f"{where} must set {need} in [run]")

@@ -117,6 +117,7 @@ class EmbeddedAtom:
     h: float
     mass: float
     rho_max: float  # the table covers rho from 0 to rho_max
+    surface_tension: float = 0.0  # kappa of kappa sum_i |grad_i rho_i|^2 (physics.surface_tension)
     kind: str = field(default="eam", init=False)
 
 
@@ -233,6 +234,10 @@ class LammpsOptions:
     representation sets the force error and the cost.  ``neighbor_skin``
     (0: 0.3 of the cutoff) and ``atom_sort`` (LAMMPS's spatial sort of the
     atoms, off by default) change only the order of LAMMPS's sums.
+    ``surface_route``: how LAMMPS adds Hoover's surface energy of smooth particles: "meam-spline" (pair_style
+    meam/spline beside eam/alloy, the deck's route, any number of ranks), "external" (fix external with a
+    NumPy callback, in-process on one rank, ~4x faster) or "auto" (external in-process, meam/spline under
+    mpiexec); decks for bare lmp always carry meam/spline.
     """
 
     potential: str = "exact"
@@ -242,6 +247,7 @@ class LammpsOptions:
     table_inner: float = 1e-6
     neighbor_skin: float = 0.0
     atom_sort: bool = False
+    surface_route: str = "auto"
 
 
 @dataclass(frozen=True)

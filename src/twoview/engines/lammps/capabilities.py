@@ -15,7 +15,7 @@ diffusivity of e: the "lammps" heat flux, not Hoover's Q = -kappa grad T); fix
 sph; masses per type; frozen axes as fix setforce; 2D or 3D), or when it is exactly
 molecular dynamics (:func:`md_equivalent`: inviscid, non-conducting, no
 Monaghan's trick; P = rho^2/2 is Lucy-potential MD, P = rho^3 - rho^2 with Lucy
-summation density is eam/alloy).
+summation density is eam/alloy, and its surface energy meam/spline).
 """
 
 from __future__ import annotations
@@ -35,10 +35,11 @@ def md_equivalent(scene, sph):
 
     P = rho^2/2: P/rho^2 = 1/2 makes it Lucy-potential MD (phi = m^2 w); LAMMPS's pe is then the pair
     energy, which differs from sum m e = sum m rho/2 by the self terms N m^2 w(0)/2, added back in thermo.csv.
-    P = rho^3 - rho^2 with Lucy summation density: eam/alloy (physics.spam_eam).  Both integrate with fix nve,
+    P = rho^3 - rho^2 with Lucy summation density: eam/alloy (physics.spam_eam), with Hoover's surface energy
+    as meam/spline beside it (hybrid/overlay; one particle type).  Both integrate with fix nve,
     which is the reference's fix-sph scheme when forces depend on x only.
     """
-    if sph.xsph or sph.viscosity or sph.conductivity or sph.surface_tension or sph.kernel != "lucy" \
+    if sph.xsph or sph.viscosity or sph.conductivity or sph.kernel != "lucy" \
             or scene.run.integrator != "verlet":
         return None
     if "frozen_axes" in scene.kinds():  # the MD decks have no fix setforce
@@ -51,12 +52,25 @@ def md_equivalent(scene, sph):
         pair = PairPotential(name="lucy", params=(("h", sph.h), ("dim", 2)), cutoff=sph.h)
         md = dataclasses.replace(scene, interactions=(pair,), lammps=dataclasses.replace(scene.lammps,
                                                                                           potential="exact"))
-        return md, 0.5 * scene.particles.n * m * m * kernel_self("lucy", sph.h, 2)
+        return (None if sph.surface_tension else
+                (md, 0.5 * scene.particles.n * m * m * kernel_self("lucy", sph.h, 2)))
     if sph.eos == "cubic" and sph.density == "summation" and sph.density_kernel == "lucy":
         rho = scene.particles.density
-        eam = EmbeddedAtom(name="spam-cubic", h=sph.h, mass=m, rho_max=float(4.0 * np.max(rho)))
+        if sph.surface_tension and len(np.unique(scene.particles.types)) > 1:
+            return None  # meam/spline maps one atom type to each element
+        eam = EmbeddedAtom(name="spam-cubic", h=sph.h, mass=m, rho_max=float(4.0 * np.max(rho)),
+                           surface_tension=sph.surface_tension)
         return dataclasses.replace(scene, interactions=(eam,)), 0.0
     return None
+
+
+def surface_energy_term(scene):
+    """The EmbeddedAtom of a scene whose exact MD route carries Hoover's surface energy, else None."""
+    sph = next((o for o in scene.interactions if o.kind == "spam"), None)
+    route = md_equivalent(scene, sph) if sph is not None else None
+    if route is None:
+        return None
+    return next((o for o in route[0].interactions if o.kind == "eam" and o.surface_tension), None)
 
 
 def _sph_reasons(scene, sph) -> list[str]:
@@ -64,7 +78,9 @@ def _sph_reasons(scene, sph) -> list[str]:
     if sph.xsph:
         missing.append("Monaghan's trick (XSPH): LAMMPS's SPH package has no XSPH")
     if sph.surface_tension:
-        missing.append("the surface energy kappa sum |grad rho|^2: no LAMMPS deck writes it yet")
+        missing.append("the surface energy kappa sum |grad rho|^2: LAMMPS writes it (meam/spline) only for "
+                       "P = rho^3 - rho^2 with Lucy summation density, inviscid, one particle type and mass, "
+                       "2D, verlet")
     if sph.kernel != "lucy":
         missing.append(f"the {sph.kernel} kernel in the force: the SPH pair styles use Lucy's")
     if sph.conductivity and sph.heat_flux == "hoover":

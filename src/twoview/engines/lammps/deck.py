@@ -19,7 +19,7 @@ from ...errors import EngineUnavailable
 from ...physics.bonds import HarmonicSpring, lammps_bond_coeff
 from ...physics.kernels import kernel_self
 from ...physics.potentials import make_potential
-from ...physics.spam_eam import setfl_text
+from ...physics.spam_eam import meam_spline_text, setfl_text
 from ...safe_text import check_title
 from ...space import minimum_image
 from .capabilities import md_equivalent, unsupported
@@ -51,8 +51,12 @@ def _smooth_columns(scene, sph) -> tuple:
 
     P = rho^2/2 (Lucy pair potential phi = m^2 w): pe_i = m^2 sum_j w_ij / 2, so rho_i = m w(0) + 2 pe_i / m
     and e_i = rho_i / 2.  P = rho^3 - rho^2 (eam/alloy): pe_i = F(rho_i) = m e_i, so e_i = pe_i / m; rho_i is
-    1 +- sqrt(2 e_i), whose sign LAMMPS does not give, so that dump has e only."""
+    1 +- sqrt(2 e_i), whose sign LAMMPS does not give, so that dump has e only.  With the surface energy pe_i
+    also holds kappa |grad_i rho_i|^2, which pe/atom does not separate: that dump has neither (twoview
+    recomputes rho from the positions, twoview.analysis.spam_column)."""
     m = float(scene.particles.masses[0])
+    if sph.surface_tension and sph.eos == "cubic":
+        return (), "", ""
     cmds = ["compute twv_peatom all pe/atom pair"]
     if sph.eos == "hoover-ideal":
         w0 = kernel_self("lucy", sph.h, 2)
@@ -161,11 +165,25 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
                       f"pair_coeff * * {fname} {key} {rc}   # {pair.name} potential, "
                       f"{opt.table_points}-point {opt.table_spacing} table, inner cutoff {num(opt.table_inner)}"]
     for eam in (o for o in scene.interactions if o.kind == "eam"):
-        files["spam.eam.alloy"] = setfl_text(eam.h, eam.mass, eam.rho_max, title=f"twoview {__version__}")
+        kappa = eam.surface_tension
+        # with the surface energy the bulk pair and three-body parts cancel to ~1%: finer r tables keep the force
+        # error near 1e-10 of the rms force (lammps-facts, SPAM with P = rho^3 - rho^2)
+        files["spam.eam.alloy"] = setfl_text(eam.h, eam.mass, eam.rho_max, nr=30001 if kappa else 6001,
+                                             title=f"twoview {__version__}")
         skin = float(f"{0.3 * eam.h:.6g}")
-        setup += ["pair_style eam/alloy",
-                  "pair_coeff * * spam.eam.alloy " + " ".join(["X"] * int(scene.particles.types.max()))
-                  + "   # SPAM, P = rho^3 - rho^2, as an embedded-atom potential"]
+        elements = " ".join(["X"] * int(scene.particles.types.max()))
+        if kappa:
+            files["spam.meam.spline"] = meam_spline_text(eam.h, eam.mass, kappa, title=f"twoview {__version__}")
+            setup += ["# meam/spline needs newton on: LAMMPS's default, which this deck keeps",
+                      "pair_style hybrid/overlay eam/alloy meam/spline",
+                      f"pair_coeff * * eam/alloy spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an "
+                      "embedded-atom potential",
+                      f"pair_coeff * * meam/spline spam.meam.spline {elements}   # surface energy "
+                      f"{num(kappa)} sum |grad rho|^2 (Hoover 2007, VI)"]
+        else:
+            setup += ["pair_style eam/alloy",
+                      f"pair_coeff * * spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an embedded-atom "
+                      "potential"]
         pairs = pairs or [eam]
     skin = neighbor_skin(scene, skin)
     if bonds and not pairs:
@@ -213,6 +231,9 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
         if kin is not None and a == kin.until_step:
             pre += ["unfix twv_control", "unfix twv_kin"]
         if release is not None and a == release.at_step:
+            # LAMMPS wraps atoms into the periodic cell only when it rebuilds its neighbour lists: fold them all
+            # first (displace_atoms remaps every atom), so that the open column is the reference engine's
+            pre.append("displace_atoms all move 0 0 0 units box   # fold every atom into the periodic cell")
             pre.append("change_box all boundary " + " ".join("s" if k == 0 else ("p" if per[k] else "s")
                                                              for k in range(3)) + "   # lateral release")
         phases.append((b - a, pre))

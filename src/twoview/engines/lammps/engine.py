@@ -5,12 +5,13 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from ...errors import EngineError
+from ...errors import EngineError, InputError
 from ..base import Engine, RunResult
-from .capabilities import caveats, unsupported
+from .capabilities import caveats, surface_energy_term, unsupported
 from .deck import write_deck
 from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
+from .surface_external import SurfaceCallback, with_external
 from .tabulation import pair_force_error
 
 VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with velocity Verlet (fix nve), "
@@ -34,6 +35,23 @@ def potential_record(scene, measurements) -> dict:
                    inner_cutoff=opt.table_inner)
     rec["force_error"] = measurements or "not measured (run under mpiexec)"
     return {"potential": rec}
+
+
+def surface_route(scene, ranks: int, fresh_process: bool = False):
+    """("external" | "meam-spline", the EmbeddedAtom) of a run with Hoover's surface energy, else (None, None).
+
+    "auto" takes the NumPy fix external in-process (one rank, ~4x faster: benchmarks/bench_spam_column.py) and
+    meam/spline where the run goes through mpiexec (several ranks, or a deck that must run in a fresh lmp)."""
+    eam = surface_energy_term(scene)
+    if eam is None:
+        return None, None
+    want = scene.lammps.surface_route
+    if want == "external" and (ranks > 1 or fresh_process):
+        raise InputError("lammps.surface_route = \"external\" runs in-process on one rank (the fix external "
+                          "callback sees no ghost atoms): use --np 1, or surface_route = \"meam-spline\"")
+    if want == "meam-spline" or ranks > 1 or fresh_process:
+        return "meam-spline", eam
+    return "external", eam
 
 
 class LammpsEngine(Engine):
@@ -66,9 +84,21 @@ class LammpsEngine(Engine):
         deck = write_deck(scene)
         version = lammps_version()
         label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {ranks})" if ranks > 1 else "")
-        deck.write(folder)
         notes = caveats(scene)
+        route, eam = surface_route(scene, ranks, fresh_process=bool(notes))
+        deck.write(folder)
+        extra = {}
         try:
+            install = None
+            if route is not None:
+                extra["surface_energy"] = {
+                    "route": route, "kappa": eam.surface_tension,
+                    "note": ("fix external with a NumPy callback (twoview.engines.lammps.surface_external), "
+                             "in-process; in.lmp keeps the meam/spline route for bare lmp" if route == "external"
+                             else "pair_style meam/spline beside eam/alloy, as in in.lmp")}
+            if route == "external":
+                deck = with_external(deck, eam.surface_tension)
+                install = lambda lmp: SurfaceCallback(lmp, eam.h, eam.mass, eam.surface_tension).install()  # noqa: E731
             if ranks > 1 or notes:
                 # The viscosity LAMMPS leaves unset for type pairs i > j is read from uninitialised memory: in a
                 # fresh lmp process it is zero (LAMMPS's own example runs so, on 1 and 4 ranks alike); inside a
@@ -80,14 +110,19 @@ class LammpsEngine(Engine):
                 pairs = any(o.kind == "pair" for o in scene.interactions)
                 measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None
                 ex = run_inprocess(deck, folder, label, progress, measure=measure, checkpoint_every=checkpoint_every,
-                                   resume=resume)
+                                   resume=resume, install=install)
         except EngineError as err:
             return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
         return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,
-                         extra={"ranks": ranks, **potential_record(scene, ex.measurements),
+                         extra={"ranks": ranks, **potential_record(scene, ex.measurements), **extra,
                                 **({"warnings": notes} if notes else {})})
 
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
         """Seconds per fix nve step without output (one force evaluation a step)."""
-        t = time_steps(write_deck(scene), Path(folder), steps, ranks)
+        deck, install = write_deck(scene), None
+        route, eam = surface_route(scene, ranks)
+        if route == "external":
+            deck = with_external(deck, eam.surface_tension)
+            install = lambda lmp: SurfaceCallback(lmp, eam.h, eam.mass, eam.surface_tension).install()  # noqa: E731
+        t = time_steps(deck, Path(folder), steps, ranks, install)
         return {"seconds_per_step": t, "seconds_per_force_evaluation": t}

@@ -141,10 +141,11 @@ def _save_checkpoint(lmp, deck, folder: Path, record: dict) -> None:
 
 
 def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None,
-                  checkpoint_every: int = 0, resume: bool = False) -> Execution:
+                  checkpoint_every: int = 0, resume: bool = False, install=None) -> Execution:
     """Run the deck in this process.  ``measure(lmp, step) -> dict``, if given, is called after the
     first chunk and at the end (its time is not counted in wall_seconds).  ``checkpoint_every``: write a
-    restart file and its record every that many steps; ``resume``: continue from them."""
+    restart file and its record every that many steps; ``resume``: continue from them.  ``install(lmp)``,
+    if given, runs after the setup commands (e.g. to set a fix external callback)."""
     lmp_cls = lammps_class()
     old = os.getcwd()
     os.chdir(folder)
@@ -170,6 +171,8 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             lmp.command("log log.lammps append")
         lmp.commands_list(setup)
         lmp.commands_list(replay)
+        if install is not None:
+            install(lmp)
         runs_before = runs  # the first run command of this process needs the full setup
         setup_needed = False  # and so does the one after a checkpoint (its fix print is new)
         most = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
@@ -259,7 +262,7 @@ def lammps_session(folder: Path):
         os.chdir(old)
 
 
-def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
+def time_steps(deck, folder: Path, steps: int, ranks: int = 1, install=None) -> float:
     """Seconds per ``fix nve`` step, without output, over ``steps`` steps after the setup.
 
     One rank: in-process, timing ``run steps pre no post no``.  Several ranks:
@@ -268,7 +271,10 @@ def time_steps(deck, folder: Path, steps: int, ranks: int = 1) -> float:
     deck.write(folder)
     if ranks == 1:
         with lammps_session(folder) as lmp:
-            lmp.commands_list(deck.bare_setup() + ["run 0"])
+            lmp.commands_list(deck.bare_setup())
+            if install is not None:
+                install(lmp)
+            lmp.command("run 0")
             t0 = time.perf_counter()
             lmp.command(f"run {steps} pre no post no")
             return (time.perf_counter() - t0) / steps

@@ -46,7 +46,11 @@ def control_kinetic(v, ke: float, kin, n: int, dt: float):
 def release_lateral(x, box):
     """Fold x into the periodic cell, then make x open: the column keeps its shape and can spread."""
     x = x.copy()
-    x[:, 0] = box.lo[0] + np.mod(x[:, 0] - box.lo[0], box.lengths[0])
+    lo, length = box.lo[0], box.lengths[0]
+    fold = lo + np.mod(x[:, 0] - lo, length)
+    # as LAMMPS's Domain::remap: a coordinate that rounds onto the upper edge goes to the lower one
+    fold = np.where(fold >= lo + length, np.maximum(fold - length, lo), fold)
+    x[:, 0] = fold
     return x, Box(lo=box.lo, hi=box.hi, periodic=(False, *box.periodic[1:]))
 
 
@@ -73,7 +77,8 @@ class ReferenceEngine(Engine):
         sph = [o for o in scene.interactions if o.kind == "spam"]
         if sph:
             s = sph[0]
-            others = [k for k in scene.kinds() if k not in ("spam", "frozen_axes", "gravity", "mirror_wall")]
+            others = [k for k in scene.kinds() if k not in ("spam", "frozen_axes", "gravity", "mirror_wall",
+                                                            "kinetic_control", "lateral_release")]
             if others:
                 reasons.append("smooth particles are not combined with: " + ", ".join(others))
             p = scene.particles

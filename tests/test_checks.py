@@ -1298,3 +1298,21 @@ def test_hydrostatic_height_of_a_light_column_is_its_uncompressed_height():
     height = theory._hydrostatic_height({"n": 8, "width": 4.0, "g": 1e-4})
     assert height == pytest.approx(2.0 / (2.0 / math.sqrt(3.0)), rel=1e-5)
     assert column.RHO_STRESS_FREE == 2.0 / math.sqrt(3.0)  # the density used above is the module's
+
+
+def test_full_only_runs_and_checks_leave_quick_and_must_be_marked(tmp_path):
+    from twoview.checks.schema import quick_case
+    runs = BASE_RUNS + '\n[runs.big]\nengine = "reference"\nfull_only = true\n'
+    text = case_text(runs=runs, checks=check_table("small") + check_table("large", runs='["big"]',
+                                                                       full_only="true"))
+    case = load_text(tmp_path, text)
+    assert case.runs["big"].full_only and not case.runs["one"].full_only
+    assert [c.full_only for c in case.checks] == [False, True]
+    short = quick_case(case)
+    assert "big" not in short.runs and [c.name for c in short.checks] == ["small"]
+    assert short.groups == case.groups  # the sweep has no full_only member
+    # a check that measures a full_only run must say so, or --quick would run it without its run
+    msg = refused(tmp_path, case_text(runs=runs, checks=check_table("large", runs='["big"]')))
+    assert "full_only" in msg and "big" in msg
+    assert "full_only" in refused(tmp_path, case_text(runs=BASE_RUNS.replace('engine = "lammps"',
+                                                                            'engine = "lammps"\nfull_only = 1', 1)))

@@ -375,3 +375,40 @@ def test_hydrostatic_figure_writes_a_png(tmp_path):
     out = tmp_path / "hydro.png"
     hydrostatic_figure(out, curves)
     assert png_ok(out)
+
+
+def test_clumping_measure_counts_pairs_and_strings_not_packings():
+    from twoview.analysis.spam_column import clumping_measure
+    lo, hi = np.array([0.0, 0.0]), np.array([10.0, 10.0])
+    i, j = np.meshgrid(np.arange(10), np.arange(10), indexing="ij")
+    square = np.column_stack([i.ravel() + 0.5, j.ravel() + 0.5])
+    # periodic square lattice: four nearest neighbours at 1, so d3/d1 = 1 everywhere, edges included
+    r = clumping_measure(square, lo, hi, (True, True))
+    assert r["fraction"] == 0.0 and r["median_ratio"] == pytest.approx(1.0, abs=1e-12)
+    # open, the corner particles keep two neighbours at 1 and the third at sqrt 2: 1.41 < 1.5, still compact
+    assert clumping_measure(square, lo, hi, (False, False))["fraction"] == 0.0
+    # the same sites occupied by pairs 0.1 apart: the partner at 0.1, the next at ~0.9: every particle paired
+    pairs = np.concatenate([square, square + [0.1, 0.0]])
+    assert clumping_measure(pairs, lo, hi, (True, True))["fraction"] == 1.0
+    # a chain of spacing 1: neighbours at 1, 1, 2 (d3/d1 = 2), the ends 1, 2, 3
+    chain = np.column_stack([np.arange(20.0), np.zeros(20)])
+    c = clumping_measure(chain, [0, -1], [20, 1], (False, False))
+    assert c["fraction"] == 1.0 and c["median_ratio"] == pytest.approx(2.0, abs=1e-12)
+
+
+def test_energy_after_control_is_the_record_of_the_free_part(tmp_path):
+    from twoview.rundir import read_thermo
+    from twoview.scenes import load_scene
+    from twoview.workflows.run import run_scene
+    scene = load_scene("spam-column", ["equilibration=1", "collapse=1"], {"integrator": "verlet", "thermo_every": 1,
+                                                                         "dump_every": 20})
+    s = run_scene(scene, tmp_path / "r", "reference", progress=False)
+    t = read_thermo(tmp_path / "r")
+    after = s["energy_after_control"]
+    assert after["from_step"] == 20
+    e = t["etotal"][t["step"] >= 20]
+    scale = max(abs(e[0]), abs(t["ke"][t["step"] == 20][0]) + abs(t["pe"][t["step"] == 20][0]))
+    assert after["initial"] == e[0] and after["max_abs_rel_error"] == pytest.approx(np.max(np.abs(e - e[0])) / scale,
+                                                                                   rel=1e-12)
+    # the damping removes energy before step 20: the whole run's record sees that, the free part does not
+    assert s["energy"]["max_abs_rel_error"] > 10 * after["max_abs_rel_error"]

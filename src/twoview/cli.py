@@ -24,6 +24,7 @@ from .workflows.analysis import entropy_workflow, fields_workflow, partition_wor
 from .workflows.check import check_run
 from .workflows.collect import collect
 from .workflows.column import column_workflow
+from .workflows.spam_column import spam_column_workflow
 from .workflows.interpenetration import interpenetration_workflow
 from .workflows.run import prepare, resume_run, run_scene
 from .workflows.scaling_study import run_scaling_study
@@ -256,11 +257,16 @@ def build_parser() -> Parser:
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
-    p = sub.add_parser("column", help="md-column measurements and the Fig. 9 analogue",
+    p = sub.add_parser("column", help="column measurements: md-column (Fig. 9) or spam-column sizes (Fig. 10)",
                        description="For a run of md-column: the equilibrated height and density profile (with the "
                        "cold-lattice hydrostatic estimate), the lattice sound speed, the lateral front speed after the "
-                       "release, internal voids and evaporated particles against time: column.json and fig9.png.")
-    p.add_argument("run_dir", metavar="RUN_DIR")
+                       "release, internal voids and evaporated particles against time: column.json and fig9.png. "
+                       "For one or more runs of spam-column (one per size, e.g. n = 640, 2560, 10240): the "
+                       "equilibrated density against the exact hydrostatic profile, the tensile and "
+                       "positive-pressure regions at the release and 10 and 20 after it, the overlap of the "
+                       "tensile regions of successive sizes, and the string measure: column.json, fig10.png and "
+                       "hydrostatic.png.")
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     p.add_argument("--times", type=_time_list, metavar="LIST", help="snapshot times (default: five over the collapse)")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
@@ -355,8 +361,10 @@ def _report_run(out, s) -> int:
     fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
     print(f"{s['scene']} on {s['engine']}/{s['integrator']}: {s['steps_completed']} of {s['steps']} steps of "
           f"dt = {s['dt']:g} in {fmt(s['wall_seconds'], '.3g')} s; energy error final "
-          f"{fmt(e['final_rel_error'], '.3e')}, max {fmt(e['max_abs_rel_error'], '.3e')}; status {s['status']} "
-          f"-> {out}")
+          f"{fmt(e['final_rel_error'], '.3e')}, max {fmt(e['max_abs_rel_error'], '.3e')}"
+          + (f" (from step {s['energy_after_control']['from_step']}, after the kinetic-energy control: max "
+             f"{fmt(s['energy_after_control']['max_abs_rel_error'], '.3e')})" if "energy_after_control" in s else "")
+          + f"; status {s['status']} -> {out}")
     return _status_exit(s)
 
 
@@ -498,8 +506,32 @@ def cmd_interpenetration(args) -> int:
     return 0
 
 
+def _print_spam_column(r, out) -> int:
+    fmt = lambda v, f: "n/a" if v is None or v != v else format(v, f)  # noqa: E731
+    for n, m in r["runs"].items():
+        h = m["hydrostatics"]
+        hyd = (f"bulk density vs exact hydrostatics max {fmt(h['max_abs'], '.3g')} (rms {fmt(h['rms'], '.2g')}, "
+               f"{h['n_bulk']} particles)" if h["available"] else f"no hydrostatics ({h['why']})")
+        frac = ", ".join(f"{fmt(f, '.3f')} at t = {t:g}" for f, t in zip(m["tensile_fraction"], m["stage_times"]))
+        clump = ", ".join(fmt(c, ".3f") for c in m["clumped_fraction"])
+        print(f"n = {n} ({m['engine']}): {hyd}; tensile area fraction {frac}; clumped fraction (pairs, strings) "
+              f"{clump}")
+    for c in r["convergence"]:
+        print(f"n = {c['sizes'][0]} vs {c['sizes'][1]} at t = {c['time']:g}: tensile overlap "
+              f"{fmt(c['tensile_overlap'], '.3f')}, positive {fmt(c['positive_overlap'], '.3f')}")
+    print(f"-> {out}/fig10.png, {out}/column.json")
+    return 0
+
+
 def cmd_column(args) -> int:
-    r = column_workflow(args.run_dir, args.out, times=args.times)
+    first = load_scene(str(Path(args.run_dirs[0]) / "scene.toml"))
+    if first.builder == "spam-column":
+        if args.times is not None:
+            raise InputError("--times is for md-column runs; spam-column runs use the release and 10, 20 after it")
+        return _print_spam_column(spam_column_workflow(args.run_dirs, args.out), args.out)
+    if len(args.run_dirs) != 1:
+        raise InputError("md-column takes one run directory")
+    r = column_workflow(args.run_dirs[0], args.out, times=args.times)
     hyd = r["hydrostatic_estimate"]
     fmt = lambda v, f: "none" if v is None else format(v, f)  # noqa: E731
     voids, evaporated = r["collapse"]["void_count"], r["collapse"]["evaporated"]

@@ -32,9 +32,9 @@ def fig10_figure(path: Path, panels: dict, window, title: str = "") -> None:
     allp = np.concatenate([_pressure(rho) for k in labels for (_, _, rho, _) in panels[k]])
     vmin, vmax = min(float(allp.min()), -1e-6), max(float(allp.max()), 1e-6)
     norm = TwoSlopeNorm(vcenter=0.0, vmin=vmin, vmax=vmax)
-    col_w = 3.4
-    row_h = col_w * (yhi - ylo) / (xhi - xlo)
-    fig, axes = plt.subplots(nrow, len(labels), figsize=(col_w * len(labels) + 1.2, row_h * nrow + 0.8),
+    col_w = 3.6
+    row_h = col_w * (yhi - ylo) / (xhi - xlo) + 0.45
+    fig, axes = plt.subplots(nrow, len(labels), figsize=(max(7.5, col_w * len(labels) + 1.4), row_h * nrow + 1.0),
                              squeeze=False)
     scat = None
     for c, label in enumerate(labels):
@@ -57,13 +57,16 @@ def fig10_figure(path: Path, panels: dict, window, title: str = "") -> None:
             ax.set_aspect("equal")
             ax.set_title(f"N = {label}, t = {t:.1f}", fontsize=9)
             ax.tick_params(labelsize=7)
-    fig.subplots_adjust(left=0.06, right=0.86, bottom=0.06, top=0.90 if title else 0.94, wspace=0.25, hspace=0.3)
+    fig.subplots_adjust(left=0.07, right=0.86, bottom=0.05, top=1.0 - 0.75 / (row_h * nrow + 1.0), wspace=0.25,
+                        hspace=0.45)
     cax = fig.add_axes([0.89, 0.15, 0.02, 0.7])
     bar = fig.colorbar(scat, cax=cax)
+    bar.set_ticks([vmin, 0.5 * vmin, 0.0, 0.5 * vmax, vmax])
+    bar.set_ticklabels([f"{v:.2g}" for v in (vmin, 0.5 * vmin, 0.0, 0.5 * vmax, vmax)])
     bar.set_label("P = rho^3 - rho^2 (grey, outlined: interpolated P > 0)", fontsize=8)
     bar.ax.tick_params(labelsize=7)
     if title:
-        fig.suptitle(title, fontsize=10)
+        fig.suptitle(title, fontsize=9)
     save(fig, path, tight=False)
 
 

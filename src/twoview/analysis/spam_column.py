@@ -48,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from ..neighbors import pairs_within
 from ..physics.kernels import kernel_self, lucy_weight
 from ..physics.spam import density_sum
@@ -121,7 +122,7 @@ def mass_coordinate(y, masses, width: float, layer: float = 0.0) -> np.ndarray:
 
 
 def hydrostatic_deviation(x, rho, m, g: float, width: float, h: float, floor: float = 0.0, exclude: float = 2.0,
-                          layer: float = 0.0) -> dict:
+                          layer: float = 0.0, mu=None) -> dict:
     """Each particle's density against the exact hydrostatic density at its mass coordinate.
 
     x (N, 2) positions (only the heights are used, to rank the particles), rho (N,) their densities, m the
@@ -139,7 +140,8 @@ def hydrostatic_deviation(x, rho, m, g: float, width: float, h: float, floor: fl
     if len(x) == 0 or rho.shape != (len(x),):
         raise ValueError("need one density per particle and at least one particle")
     masses = _masses(m, len(x))
-    mu = mass_coordinate(x[:, 1], masses, width, layer)
+    # ``mu`` given: the mass per width above each particle known otherwise (e.g. from its lattice row)
+    mu = mass_coordinate(x[:, 1], masses, width, layer) if mu is None else np.asarray(mu, float)
     rho_exact = _hydrostatic_density(g * mu)
     s = ((3.0 * rho_exact - 2.0) ** 2 - 1.0) / (6.0 * g)
     rho_exact = density_at_depth(np.maximum(s, 0.0), g)
@@ -271,6 +273,35 @@ def string_measure(x, m, lo, hi, periodic, reach: float | None = None, threshold
             "per_particle": a, "n_isolated": int(n - have.sum()), "reach": reach}
 
 
+def _clip_to_cell(grid: dict, frame) -> None:
+    """A periodic frame is one cell of an infinite slab: its periodic images (beyond lo, hi) are not material."""
+    for a, centres in ((0, grid["xc"]), (1, grid["yc"])):
+        if frame.periodic[a]:
+            out = (centres < frame.lo[a]) | (centres >= frame.hi[a])
+            sel = (slice(None), out) if a == 0 else (out, slice(None))
+            for key in ("inside", "positive", "tensile"):
+                grid[key][sel] = False
+
+
+def clumping_measure(x, lo, hi, periodic, ratio: float = 1.5) -> dict:
+    """The fraction of particles whose third-nearest neighbour is more than ``ratio`` times as far as the
+    nearest: 0 on any 2D packing with four or more nearly equidistant neighbours (square, hexagonal, this
+    scene's centred rectangular lattice: 1.0, 1.0, 1.25), near 1 where particles sit in pairs or in strings
+    one particle thick (a chain's third neighbour is two spacings off).  Periodic axes add their images.
+    Returns ``fraction``, ``median_ratio`` (median d3/d1) and ``per_particle`` (d3/d1)."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(x, float)[:, :2]
+    pts, lo2, hi2 = x, np.asarray(lo, float)[:2], np.asarray(hi, float)[:2]
+    for a in (0, 1):
+        if periodic[a]:
+            length = hi2[a] - lo2[a]
+            pts = np.concatenate([pts + np.eye(2)[a] * k * length for k in (-1, 0, 1)])
+    d, _ = cKDTree(pts).query(x, k=4)
+    r = d[:, 3] / np.maximum(d[:, 1], 1e-300)
+    return {"fraction": float(np.mean(r > ratio)), "median_ratio": float(np.median(r)), "per_particle": r}
+
+
 def frame_pressure_maps(run_dir, m, h: float, times, window, cells, dt: float) -> list:
     """Pressure maps of the frames of ``run_dir/traj.dump`` nearest the requested times (time = step dt).
 
@@ -293,7 +324,116 @@ def frame_pressure_maps(run_dir, m, h: float, times, window, cells, dt: float) -
         else:
             rho = summation_density(x, m, h, frame.lo, frame.hi, frame.periodic)
         grid = pressure_grid(x, rho, m, h, window, cells, lo=frame.lo, hi=frame.hi, periodic=frame.periodic[:2])
+        _clip_to_cell(grid, frame)
+        grid["frame_box"] = (np.asarray(frame.lo, float), np.asarray(frame.hi, float), tuple(frame.periodic))
         maps[frame.step] = (frame.step * dt, x, rho, grid)
         if len(maps) == len(wanted):
             break
     return [maps[s] for s in chosen]
+
+
+# ---------------------------------------------------------------- the measures of a spam-column run
+
+STAGES = (0.0, 10.0, 20.0)  # time after the release of Fig. 10's columns
+GRID_PER_WIDTH = 64  # grid cells per column width W (common to every size)
+
+
+def check_column(scene, run_dir):
+    if scene.builder != "spam-column":
+        raise InputError(f"{run_dir} is a run of {scene.name}, not of a spam-column scene")
+
+
+def geometry_of(scene) -> dict:
+    """What the measures need of a spam-column scene, read off the scene itself: particle mass, h, the
+    column's width W (the periodic width), and each particle's lattice row (0 at the top) from its initial
+    height."""
+    p = scene.particles
+    heights, row = np.unique(np.round(p.positions[:, 1], 9), return_inverse=True)
+    rows = len(heights)
+    return {"mass": float(p.masses[0]), "h": float(scene.interactions[0].h), "width": float(scene.box.lengths[0]),
+            "rows": rows, "row": rows - 1 - row, "per_row": p.n // rows}
+
+
+def release_time(scene) -> float:
+    rel = scene.control("lateral_release")
+    return rel.at_step * scene.run.dt if rel is not None else 0.0
+
+
+def window_of(scene) -> tuple:
+    w = geometry_of(scene)["width"]
+    return (-w, 2.0 * w, -0.05 * w, 1.15 * w)
+
+
+def cells_of(scene) -> tuple:
+    return (3 * GRID_PER_WIDTH, int(round(1.2 * GRID_PER_WIDTH)))
+
+
+def stage_times(scene) -> list[float]:
+    t0 = release_time(scene)
+    return [t0 + d for d in STAGES if t0 + d <= scene.run.time + 1e-9]
+
+
+def _frame_at(run_dir: Path, step: int):
+    for fr in iter_frames(run_dir / "traj.dump"):
+        if fr.step == step:
+            return fr
+        if fr.step > step:
+            break
+    return None
+
+
+def hydrostatics(scene, run_dir) -> dict:
+    """The equilibrated column (the frame at the end of the damping) against the exact hydrostatic profile."""
+    geo = geometry_of(scene)
+    kin = scene.control("kinetic_control")
+    if kin is None:
+        return {"available": False, "why": "no equilibration (equilibration = 0)"}
+    fr = _frame_at(Path(run_dir), kin.until_step)
+    if fr is None:
+        return {"available": False, "why": f"no dump frame at the end of the equilibration (step {kin.until_step}); "
+                "set dump_every to a divisor of it"}
+    x = fr.x[:, :2]
+    rho = fr.columns["rho"] if "rho" in fr.columns else summation_density(x, geo["mass"], geo["h"], fr.lo, fr.hi,
+                                                                          fr.periodic)
+    rows = geo["row"][np.searchsorted(scene.particles.ids, fr.ids)]  # frames are sorted by id
+    mu = (rows + 0.5) * geo["per_row"] * geo["mass"] / geo["width"]
+    ordered = bool(all(x[rows == r, 1].min() > x[rows == r + 1, 1].max() for r in range(geo["rows"] - 1)))
+    d = hydrostatic_deviation(x, rho, geo["mass"], scene.parameters["g"], geo["width"], geo["h"], mu=mu)
+    ke = 0.5 * geo["mass"] * float(np.sum(fr.v[:, :2] ** 2))
+    return {"available": True, "time": fr.step * scene.run.dt, "max_abs": d["max_abs"], "rms": d["rms"],
+            "max_rel": d["max_rel"], "n_bulk": d["n_bulk"], "rows_ordered": ordered,
+            "top": float(x[:, 1].max()), "exact_top": float(geo["width"]), "kinetic_energy": ke,
+            "curve": d}
+
+
+def run_measures(scene, run_dir) -> dict:
+    check_column(scene, run_dir)
+    run_dir = Path(run_dir)
+    geo = geometry_of(scene)
+    times = stage_times(scene)
+    maps = frame_pressure_maps(run_dir, geo["mass"], geo["h"], times, window_of(scene), cells_of(scene),
+                               scene.run.dt)
+    last = None
+    for last in iter_frames(run_dir / "traj.dump"):
+        pass
+    strings = string_measure(last.x[:, :2], geo["mass"], last.lo, last.hi, last.periodic)
+    return {"hydrostatics": hydrostatics(scene, run_dir), "maps": maps,
+            "tensile_fraction": [area_fraction(g["tensile"], g["inside"]) for _, _, _, g in maps],
+            "clumped_fraction": [clumping_measure(x, *g["frame_box"])["fraction"] for _, x, _, g in maps],
+            "stage_times": [t for t, _, _, _ in maps],
+            "strings": {"mean_anisotropy": strings["mean_anisotropy"],
+                        "fraction_stringy": strings["fraction_stringy"], "time": last.step * scene.run.dt}}
+
+
+def convergence(measures: dict) -> list[dict]:
+    """Tensile-mask overlaps of successive sizes (sorted by n) at each common stage."""
+    sizes = sorted(measures)
+    out = []
+    for a, b in zip(sizes[:-1], sizes[1:]):
+        ma, mb = measures[a]["maps"], measures[b]["maps"]
+        for k in range(min(len(ma), len(mb))):
+            out.append({"sizes": [a, b], "time": ma[k][0], "tensile_overlap": mask_overlap(ma[k][3]["tensile"],
+                                                                                          mb[k][3]["tensile"]),
+                        "positive_overlap": mask_overlap(ma[k][3]["positive"], mb[k][3]["positive"]),
+                        "material_overlap": mask_overlap(ma[k][3]["inside"], mb[k][3]["inside"])})
+    return out

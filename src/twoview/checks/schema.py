@@ -18,6 +18,7 @@
     scene = "free-expansion"        # another scene (optional), with ...
     inherit = ["n", "h"]            # ... only these keys of the case's and the user's --set
     set = ["potential=exact"]       # --set of this run, applied last
+    full_only = true                # optional: left out of `--quick` (so are the checks that use it)
 
     [checks.rk4_slope]              # one table per check
     measure = "slope"               # a registered measurement (twoview.checks.measures, or a scene's)
@@ -29,6 +30,7 @@
     tolerance = 0.1
     allowance = { steps = 1e-15 }   # optional: + factor * the item's context value, per key
     label = "..."                   # optional: the item label of a one-item check
+    full_only = true                # optional: left out of `--quick` (required when it uses a full_only run)
     source = "where the expected value and the tolerance come from"
 
 Every key is checked: an unknown key, a wrong type, an unknown measurement,
@@ -38,6 +40,7 @@ names it.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -63,6 +66,7 @@ class RunSpec:
     scene: str | None = None
     inherit: tuple | None = None
     ranks: int = 1
+    full_only: bool = False
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,7 @@ class CheckSpec:
     allowance: dict = field(default_factory=dict)
     args: dict = field(default_factory=dict)
     label: str | None = None
+    full_only: bool = False
 
 
 @dataclass(frozen=True)
@@ -133,9 +138,10 @@ def _known(table: dict, accepted, where: str) -> None:
             raise unknown_key(key, list(accepted), where)
 
 
-RUN_KEYS = ("engine", "integrator", "dt", "dt_factor", "time", "steps", "dump_every", "thermo_every", "ranks", "scene",
+RUN_KEYS = ("engine", "integrator", "dt", "dt_factor", "time", "steps", "dump_every", "thermo_every", "ranks", "scene", "full_only",
             "inherit", "set")
-CHECK_KEYS = ("measure", "runs", "args", "expected", "theory", "compare", "tolerance", "allowance", "label", "source")
+CHECK_KEYS = ("measure", "runs", "args", "expected", "theory", "compare", "tolerance", "allowance", "label", "source",
+              "full_only")
 
 
 def _tables(data: dict, path: Path, section: str, accepted):
@@ -179,7 +185,8 @@ def _runs(data: dict, path: Path) -> tuple[dict, dict]:
             raise InputError(f"{where}: ranks must be at least 1, got {ranks!r}")
         inherit = _strings(t, "inherit", where) if "inherit" in t else None
         common = dict(group=group, engine=engine, sets=_strings(t, "set", where), dt_factor=factor,
-                      scene=_take(t, "scene", str, where, None), inherit=inherit, ranks=ranks)
+                      scene=_take(t, "scene", str, where, None), inherit=inherit, ranks=ranks,
+                      full_only=_take(t, "full_only", bool, where, False))
         if isinstance(t.get("dt"), list):
             names = []
             for dt in dts:
@@ -245,11 +252,25 @@ def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
         allowance = _take(t, "allowance", dict, where, {})
         for key, factor in allowance.items():
             _take(allowance, key, float, f"{where} allowance")
+        full_only = _take(t, "full_only", bool, where, False)
+        uses_full = [r for r in run_names
+                     if any(runs[k].full_only for k in (groups[r] if r in groups else [r]))]
+        if uses_full and not full_only:
+            raise InputError(f"{where} uses the full_only run {uses_full[0]!r}: mark the check full_only = true")
         out.append(CheckSpec(name=name, measure=measure, runs=run_names, source=_take(t, "source", str, where),
+                             full_only=full_only,
                              compare=compare, expected=expected, theory=theory, tolerance=tolerance,
                              allowance={k: float(v) for k, v in allowance.items()}, args=args,
                              label=_take(t, "label", str, where, None)))
     return tuple(out)
+
+
+def quick_case(case: Case) -> Case:
+    """The case without its full_only runs and checks (what `--quick` runs)."""
+    runs = {k: r for k, r in case.runs.items() if not r.full_only}
+    groups = {g: [n for n in names if n in runs] for g, names in case.groups.items()}
+    return dataclasses.replace(case, runs=runs, groups={g: n for g, n in groups.items() if n},
+                               checks=tuple(c for c in case.checks if not c.full_only))
 
 
 def load_case(path: Path) -> Case:

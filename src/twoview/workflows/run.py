@@ -178,6 +178,13 @@ def finish_run(scene, stage: Path, *, engine: str, wall_seconds, force_evaluatio
         warning = energy_warning(thermo, kin.until_step if kin is not None else 0)
         if warning:
             warnings.insert(0, warning)
+    kin = scene.control("kinetic_control")
+    if kin is not None and len(thermo["step"]) and thermo["step"][-1] > kin.until_step:
+        # the energy record of the conservative part: from the end of the control on (before it, E changes by
+        # the work of the control)
+        after = thermo["step"] >= kin.until_step
+        summary["energy_after_control"] = {"from_step": int(kin.until_step),
+                                           **energy_record({k: v[after] for k, v in thermo.items()})}
     if warnings:
         summary["warnings"] = warnings
     masses = masses_by_type(scene.particles)

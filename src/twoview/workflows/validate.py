@@ -14,7 +14,7 @@ from pathlib import Path
 from ..checks.evaluate import evaluate_checks
 from ..checks.kinds import report_record
 from ..checks.measures import Context, Run
-from ..checks.schema import Case, load_case
+from ..checks.schema import Case, load_case, quick_case
 from ..engines.lammps.loader import lammps_version
 from ..errors import InputError
 from ..report import render_html
@@ -69,6 +69,11 @@ def validate(spec: str, out_dir, sets=(), progress: bool = True, quick: bool = F
     scene = load_scene(spec, sets)
     case = case_for(scene.builder)
     quick = quick and case.quick is not None  # scenes without a quick variant already validate in seconds
+    skipped = []
+    if quick:
+        short = quick_case(case)
+        skipped = [c.name for c in case.checks if c not in short.checks]
+        case = short
     all_sets = [*case.sets, *(case.quick if quick else ()), *sets]
     load_scene(spec, all_sets)  # refuse bad input before any run
     with staged(out_dir) as stage:
@@ -77,6 +82,8 @@ def validate(spec: str, out_dir, sets=(), progress: bool = True, quick: bool = F
         runs = make_runs(case, spec, all_sets, stage, progress)
         ctx = Context(runs, case.groups, stage, case)
         checks, not_applicable = evaluate_checks(case.checks, ctx)
+        if skipped:
+            not_applicable = [*not_applicable, f"Left out of --quick (full validation only): {', '.join(skipped)}."]
         report = get_builder(scene.builder).validation_report(ctx)
         record = report_record(scene.name, checks, versions=versions(lammps_version()), quick=quick,
                                case=str(case.path.name), not_applicable=not_applicable, **report.extra)

@@ -72,7 +72,8 @@ def test_resolution_scales_mass_h_kappa_floor_and_dt():
         m = M / n
         sph = s.interactions[0]
         assert s.particles.masses[0] == m and sph.h == pytest.approx(3.0 * math.sqrt(m), rel=1e-15)
-        assert sph.surface_tension == pytest.approx(0.1 * m, rel=1e-15)  # kappa sum m |grad rho|^2
+        # Hoover's kappa sum |grad rho|^2 in particle units (lengths sqrt(m), energies m): kappa m^2
+        assert sph.surface_tension == pytest.approx(0.1 * m * m, rel=1e-15)
         assert s.walls[0].coefficient == pytest.approx(50.0 / m, rel=1e-15)
         assert s.run.dt == pytest.approx(0.05 * math.sqrt(m), rel=1e-15)
         assert s.run.time == pytest.approx(90.0, rel=1e-12)

@@ -1,7 +1,7 @@
 """Gravitational equilibration and collapse of a SPAM column (Hoover 2007, section VI, Fig. 10).
 
 The continuum analogue of the md-column scene: smooth particles with P = rho^3 - rho^2 (stress-free density
-1), Lucy's summation density with the self term, Hoover's surface energy kappa sum m |grad rho|^2, gravity g
+1), Lucy's summation density with the self term, Hoover's surface energy kappa sum |grad rho|^2, gravity g
 along -y and a mirror floor at y = 0.  The section gives no g, h, size or times; the choices here:
 
 * **One continuum column at every resolution.**  The column's mass M (``column_mass``, 640) and g are fixed;
@@ -18,10 +18,15 @@ along -y and a mirror floor at y = 0.  The section gives no g, h, size or times;
   of 1.25, the MD column's (Fig. 9: 100 rows settle to a height of about 80); the sound speed
   sqrt(3 rho^2 - 2 rho) runs from 1 to 1.8, and the sound crossing time of the width (~15) and the free-fall
   time sqrt(2 W / g) (~38) set the collapse times.
-* **Surface energy.**  Hoover's Phi_s = kappa sum_i |grad_i rho_i|^2 with kappa = 1/10 at unit particle mass;
-  here ``surface_tension`` is the kappa of kappa sum_i m_i |grad_i rho_i|^2, the same functional
-  kappa Int rho |grad rho|^2 dA at every resolution (the model's coefficient is kappa m).  0 gives the
-  string fluid.
+* **Surface energy.**  Hoover's Phi_s = kappa sum_i |grad_i rho_i|^2 with kappa = 1/10, in the paper's units
+  (unit particle mass and stress-free spacing).  ``surface_tension`` is that kappa in particle units at every
+  resolution: lengths in spacings s = sqrt(m), energies in units of m, so Phi_s = kappa m s^2 sum |grad rho|^2
+  and the model's coefficient is kappa m^2 (the paper's 1/10 exactly at n = 640, where m = 1).  The term is
+  then the same particle-scale regulariser at every size, with the same stiffness against dt; its surface
+  tension, ~kappa m^2 / (m h) per unit length, falls in proportion to the spacing, as in the paper's own
+  three runs (all at unit mass).  0 gives the string fluid.  (Keeping instead the continuum functional
+  kappa Int rho |grad rho|^2 fixed makes the under-resolved surface 16 times stiffer per particle at
+  n = 10240 than at 640: velocity Verlet's energy drift over the collapse grew from 0.3 % to 2 %.)
 * **Floor.**  The MD column's mirror Phi = 50 dy^4 at s = 1, scaled as 50 / s^2 so that it stops the
   column at the same fraction of a spacing at every resolution.
 * **Equilibration.**  For ``equilibration`` time units x is periodic with period W and the velocities are
@@ -83,7 +88,7 @@ def geometry(params: dict) -> dict:
     width = column_width(params["column_mass"], params["g"])
     s = math.sqrt(m)
     return {"k": k, "rows": ROWS * k, "per_row": PER_ROW * k, "mass": m, "width": width, "spacing": s,
-            "h": params["h_over_spacing"] * s, "kappa": params["surface_tension"] * m, "wall": 50.0 / (s * s)}
+            "h": params["h_over_spacing"] * s, "kappa": params["surface_tension"] * m * m, "wall": 50.0 / (s * s)}
 
 
 def lattice(params: dict) -> np.ndarray:
@@ -111,8 +116,9 @@ class SpamColumnBuilder(SceneBuilder):
                              "column_mass / n)", gt=0),
         "g": Param(float, "gravity along -y", gt=0),
         "h_over_spacing": Param(float, "smoothing length over the stress-free spacing sqrt(m)", gt=1),
-        "surface_tension": Param(float, "kappa of the surface energy kappa sum m |grad rho|^2 (0: the string "
-                                 "fluid; the paper: 0.1 at unit mass)", ge=0),
+        "surface_tension": Param(float, "kappa of Hoover's surface energy kappa sum |grad rho|^2 in particle units "
+                                 "(unit mass and spacing; the model's coefficient is kappa m^2); the paper: 0.1; 0: "
+                                 "the string fluid", ge=0),
         "tau": Param(float, "damping time of the equilibration: K decays as exp(-t / tau)", gt=0),
         "equilibration": Param(float, "time with periodic x and damped velocities (0: released at once)", ge=0),
         "collapse": Param(float, "time after the lateral release (0: stop after the equilibration)", ge=0),
@@ -255,7 +261,7 @@ def _report(ctx) -> ValidationReport:
     geo = geometry(p)
     notes.append(f"Column: mass {p['column_mass']:g}, g = {p['g']:g}, equilibrated width = depth W = "
                  f"{geo['width']:.4f}, h = {p['h_over_spacing']:g} sqrt(m), kappa = {p['surface_tension']:g} "
-                 f"(of kappa sum m |grad rho|^2), damping tau = {p['tau']:g} for {p['equilibration']:g}, then "
+                 f"(the paper's, in particle units), damping tau = {p['tau']:g} for {p['equilibration']:g}, then "
                  f"{p['collapse']:g} of collapse; dt = 0.05 sqrt(m).")
     for engine in ("reference", "lammps"):
         sizes = _sizes(ctx, engine)

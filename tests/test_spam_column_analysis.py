@@ -387,6 +387,9 @@ def test_clumping_measure_counts_pairs_and_strings_not_packings():
     assert r["fraction"] == 0.0 and r["median_ratio"] == pytest.approx(1.0, abs=1e-12)
     # open, the corner particles keep two neighbours at 1 and the third at sqrt 2: 1.41 < 1.5, still compact
     assert clumping_measure(square, lo, hi, (False, False))["fraction"] == 0.0
+    # the same lattice in a box that does not start at 0: the images are shifted by the box length, not its ends
+    shifted = clumping_measure(square + 5.0, lo + 5.0, hi + 5.0, (True, True))
+    assert shifted["fraction"] == 0.0 and shifted["median_ratio"] == pytest.approx(1.0, abs=1e-12)
     # the same sites occupied by pairs 0.1 apart: the partner at 0.1, the next at ~0.9: every particle paired
     pairs = np.concatenate([square, square + [0.1, 0.0]])
     assert clumping_measure(pairs, lo, hi, (True, True))["fraction"] == 1.0
@@ -394,6 +397,10 @@ def test_clumping_measure_counts_pairs_and_strings_not_packings():
     chain = np.column_stack([np.arange(20.0), np.zeros(20)])
     c = clumping_measure(chain, [0, -1], [20, 1], (False, False))
     assert c["fraction"] == 1.0 and c["median_ratio"] == pytest.approx(2.0, abs=1e-12)
+    # open, its two ends see 1, 2, 3; closed on itself through the periodic x, every particle sees 1, 1, 2
+    assert sorted(c["per_particle"])[-2:] == pytest.approx([3.0, 3.0], abs=1e-12)
+    ring = clumping_measure(chain + [3.0, 0.0], [3, -1], [23, 1], (True, False))
+    assert np.allclose(ring["per_particle"], 2.0, rtol=0, atol=1e-12)
 
 
 def test_energy_after_control_is_the_record_of_the_free_part(tmp_path):

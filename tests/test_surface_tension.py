@@ -140,6 +140,8 @@ def test_meam_spline_file_holds_the_mapping():
     assert lines[1] == "meam/spline 1 X"
     # five splines: phi (11 knots), rho, U, f, g (2 knots each)
     assert [lines[k] for k in (2, 16, 21, 26, 31)] == ["spline3eq"] * 5
+    # phi's end slopes 4 kappa m^2 w' w'' vanish at 0 (w' = 0) and at h (w' = w'' = 0); rho = 0 everywhere
+    assert lines[4] == "0.0 0.0" and lines[18] == "0.0 0.0" and lines[19:21] == ["0.0 0.0 0.0", "3.0 0.0 0.0"]
     phi = np.array([[float(v) for v in row.split()] for row in lines[5:16]])
     r = np.linspace(0, h, 11)
     # phi = 2 kappa m^2 w'^2, with Lucy's w' = -12 C q (1 - q)^2 / h, C = 5 / (pi h^2)

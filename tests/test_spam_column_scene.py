@@ -193,3 +193,23 @@ def test_the_external_route_is_refused_on_several_ranks(tmp_path):
                         "--set", "collapse=0", "--set", "lammps.surface_route=external", "--engine", "lammps",
                         "--np", "2", "-o", str(tmp_path / "x")], capture_output=True, text=True)
     assert r.returncode == 2 and "one rank" in r.stderr and not (tmp_path / "x").exists()
+
+
+def test_surface_route_choice():
+    from twoview.engines.lammps.engine import surface_route
+    base = load_scene("spam-column", ["equilibration=1", "collapse=0"], {"integrator": "verlet"})
+    assert surface_route(base, 1)[0] == "external" and surface_route(base, 2)[0] == "meam-spline"
+    assert surface_route(base, 1, fresh_process=True)[0] == "meam-spline"
+    eam = surface_route(base, 1)[1]
+    assert eam.surface_tension == pytest.approx(0.1) and eam.h == 3.0 and eam.mass == 1.0
+    spline = load_scene("spam-column", ["equilibration=1", "collapse=0", "lammps.surface_route=meam-spline"],
+                        {"integrator": "verlet"})
+    assert surface_route(spline, 1)[0] == "meam-spline"
+    external = load_scene("spam-column", ["equilibration=1", "collapse=0", "lammps.surface_route=external"],
+                          {"integrator": "verlet"})
+    assert surface_route(external, 1)[0] == "external"
+    with pytest.raises(InputError, match="one rank"):
+        surface_route(external, 2)
+    # no surface energy, no route: the deck is eam/alloy alone
+    plain = load_scene("spam-column", ["equilibration=1", "collapse=0", "surface_tension=0"], {"integrator": "verlet"})
+    assert surface_route(plain, 1) == (None, None)

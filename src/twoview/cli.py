@@ -264,10 +264,11 @@ def build_parser() -> Parser:
                        "For one or more runs of spam-column (one per size, e.g. n = 640, 2560, 10240): the "
                        "equilibrated density against the exact hydrostatic profile, the tensile and "
                        "positive-pressure regions at the release and 10 and 20 after it, the overlap of the "
-                       "tensile regions of successive sizes, and the string measure: column.json, fig10.png and "
-                       "hydrostatic.png.")
+                       "tensile regions of successive sizes, and the fraction of paired or chained particles: "
+                       "column.json, fig10.png and hydrostatic.png.")
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("--times", type=_time_list, metavar="LIST", help="snapshot times (default: five over the collapse)")
+    p.add_argument("--times", type=_time_list, metavar="LIST", help="md-column snapshot times (default: five over the "
+                   "collapse)")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
     p = sub.add_parser("validate", help="run a scene's validation cases and write the report",

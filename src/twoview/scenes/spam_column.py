@@ -35,8 +35,9 @@ along -y and a mirror floor at y = 0.  The section gives no g, h, size or times;
   e^-6).  Then the periodic boundary is released and the column collapses for ``collapse`` time units (30;
   0: stop after the equilibration): rarefaction waves from the new edges put the interior in tension near
   10 after the release and the column recompresses near 20 (Fig. 10's stages).
-* **Timestep.**  dt = 0.05 s (0.05 at n = 640): h / dt is the same at every resolution, as the sound speed
-  is; RK4's energy error over the collapse is then about 2e-5 (n = 640).
+* **Timestep.**  dt = 0.05 s = 0.05 sqrt(m) (0.05 at n = 640): h / dt is the same at every resolution, as the sound speed
+  is; RK4's energy error over the collapse is then 3e-6 (n = 640) and 1.6e-6 (2560), velocity Verlet's
+  2.6e-3 and 1.4e-3.
 
 The dumps carry rho and e on the reference engine; on LAMMPS (eam/alloy + meam/spline) rho is recomputed
 from the positions (twoview.analysis.spam_column).

@@ -19,7 +19,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.execute import lammps_session

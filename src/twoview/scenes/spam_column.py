@@ -277,7 +277,8 @@ def _report(ctx) -> ValidationReport:
         rows = []
         for n, r in sorted(sizes.items()):
             obs = r.summary.get("observables") or {}
-            rows.append(f"n = {n}: bulk hydrostatic deviation {obs.get('hydrostatic_max_deviation', float('nan')):.4f}, "
+            rows.append(f"n = {n}: bulk hydrostatic deviation rms {obs.get('hydrostatic_rms_deviation') or float('nan'):.4f}"
+                        f", max {obs.get('hydrostatic_max_deviation') or float('nan'):.4f}, "
                         f"tensile fractions " + ", ".join(f"{obs.get(f'tensile_fraction_{d}') or 0:.3f}"
                                                           for d in (0, 10, 20))
                         + f", wall {r.summary['wall_seconds']:.0f} s ({r.summary['integrator']})")

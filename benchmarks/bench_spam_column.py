@@ -22,7 +22,7 @@ from pathlib import Path
 
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.execute import lammps_session
-from twoview.engines.lammps.surface_external import SurfaceCallback, with_external
+from twoview.engines.lammps.surface_external import SurfaceCallback
 from twoview.engines.reference.system import System
 from twoview.engines.reference.terms import State
 from twoview.scenes import load_scene
@@ -64,7 +64,7 @@ def main() -> None:
         scene = load_scene("spam-column", [f"n={n}"], {"integrator": "verlet"})
         sph = scene.interactions[0]
         deck = write_deck(scene)
-        ext = with_external(deck, sph.surface_tension)
+        ext = write_deck(scene, surface="external")
         plain = write_deck(dataclasses.replace(scene, interactions=(dataclasses.replace(sph, surface_tension=0.0),)))
         m = float(scene.particles.masses[0])
         times = {"spline": [], "ext": [], "plain": [], "ref": []}

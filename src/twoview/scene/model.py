@@ -236,7 +236,7 @@ class LammpsOptions:
     atoms, off by default) change only the order of LAMMPS's sums.
     ``surface_route``: how LAMMPS adds Hoover's surface energy of smooth particles: "meam-spline" (pair_style
     meam/spline beside eam/alloy, the deck's route, any number of ranks), "external" (fix external with a
-    NumPy callback, in-process on one rank, ~4x faster) or "auto" (external in-process, meam/spline under
+    NumPy callback, in-process on one rank, ~3x faster) or "auto" (external in-process, meam/spline under
     mpiexec); decks for bare lmp always carry meam/spline.
     """
 

@@ -25,13 +25,18 @@ from ...space import minimum_image
 from .capabilities import md_equivalent, unsupported
 from .commands import DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands
 from .sph_deck import write_sph_deck
+from .surface_external import external_commands
 from .tables import bond_table_text, table_text
 
 __all__ = ["Deck", "write_deck", "write_md_deck"]
 
 
-def write_deck(scene) -> Deck:
-    """The deck for ``scene``, or EngineUnavailable naming everything LAMMPS cannot do."""
+def write_deck(scene, surface: str = "meam-spline") -> Deck:
+    """The deck for ``scene``, or EngineUnavailable naming everything LAMMPS cannot do.
+
+    ``surface``: how Hoover's surface energy of smooth particles is written, "meam-spline" (pure LAMMPS, the
+    deck for bare lmp) or "external" (a fix external whose callback twoview.engines.lammps.surface_external
+    installs in-process)."""
     reasons = unsupported(scene)
     if reasons:
         raise EngineUnavailable(f"the lammps engine cannot run scene {scene.name}: " + "; ".join(reasons))
@@ -41,7 +46,7 @@ def write_deck(scene) -> Deck:
     route = md_equivalent(scene, sph)
     if route is None:
         return write_sph_deck(scene)
-    deck = write_md_deck(*route, per_atom=_smooth_columns(scene, sph))
+    deck = write_md_deck(*route, per_atom=_smooth_columns(scene, sph), surface=surface)
     deck.setup.insert(1, "# Exact MD route for a SPAM scene: same trajectories as the smooth-particle equations.")
     return deck
 
@@ -108,10 +113,11 @@ def _max_bond_length(scene) -> float:
     return best
 
 
-def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", "")) -> Deck:
+def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""), surface: str = "meam-spline") -> Deck:
     """The deck of a molecular-dynamics scene (fix nve); LAMMPS's pe plus ``pe_offset`` goes to thermo.csv.
 
-    ``per_atom``: (commands, dump columns, dump_modify colname pairs) of further per-atom dump columns."""
+    ``per_atom``: (commands, dump columns, dump_modify colname pairs) of further per-atom dump columns;
+    ``surface``: the route of an embedded atom's surface energy (see :func:`write_deck`)."""
     title = check_title(scene.title)
     lo, hi, per = scene.box.embedded()
     dim = max(2, scene.dimension)
@@ -172,7 +178,11 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""))
                                              title=f"twoview {__version__}")
         skin = float(f"{0.3 * eam.h:.6g}")
         elements = " ".join(["X"] * int(scene.particles.types.max()))
-        if kappa:
+        if kappa and surface == "external":
+            setup += ["pair_style eam/alloy",
+                      f"pair_coeff * * spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an embedded-atom "
+                      "potential", *external_commands(kappa)]
+        elif kappa:
             files["spam.meam.spline"] = meam_spline_text(eam.h, eam.mass, kappa, title=f"twoview {__version__}")
             setup += ["# meam/spline needs newton on: LAMMPS's default, which this deck keeps",
                       "pair_style hybrid/overlay eam/alloy meam/spline",

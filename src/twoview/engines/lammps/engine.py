@@ -11,7 +11,7 @@ from .capabilities import caveats, surface_energy_term, unsupported
 from .deck import write_deck
 from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
-from .surface_external import SurfaceCallback, with_external
+from .surface_external import SurfaceCallback
 from .tabulation import pair_force_error
 
 VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with velocity Verlet (fix nve), "
@@ -40,7 +40,7 @@ def potential_record(scene, measurements) -> dict:
 def surface_route(scene, ranks: int, fresh_process: bool = False):
     """("external" | "meam-spline", the EmbeddedAtom) of a run with Hoover's surface energy, else (None, None).
 
-    "auto" takes the NumPy fix external in-process (one rank, ~4x faster: benchmarks/bench_spam_column.py) and
+    "auto" takes the NumPy fix external in-process (one rank, ~3x faster: benchmarks/bench_spam_column.py) and
     meam/spline where the run goes through mpiexec (several ranks, or a deck that must run in a fresh lmp)."""
     eam = surface_energy_term(scene)
     if eam is None:
@@ -52,6 +52,13 @@ def surface_route(scene, ranks: int, fresh_process: bool = False):
     if want == "meam-spline" or ranks > 1 or fresh_process:
         return "meam-spline", eam
     return "external", eam
+
+
+def surface_callback(route, eam):
+    """``install(lmp)`` of the fix external route's callback, or None for the other routes."""
+    if route != "external":
+        return None
+    return lambda lmp: SurfaceCallback(lmp, eam.h, eam.mass, eam.surface_tension).install()
 
 
 class LammpsEngine(Engine):
@@ -89,16 +96,15 @@ class LammpsEngine(Engine):
         deck.write(folder)
         extra = {}
         try:
-            install = None
+            install = surface_callback(route, eam)
             if route is not None:
                 extra["surface_energy"] = {
                     "route": route, "kappa": eam.surface_tension,
                     "note": ("fix external with a NumPy callback (twoview.engines.lammps.surface_external), "
                              "in-process; in.lmp keeps the meam/spline route for bare lmp" if route == "external"
                              else "pair_style meam/spline beside eam/alloy, as in in.lmp")}
-            if route == "external":
-                deck = with_external(deck, eam.surface_tension)
-                install = lambda lmp: SurfaceCallback(lmp, eam.h, eam.mass, eam.surface_tension).install()  # noqa: E731
+            if route == "external":  # in-process deck; in.lmp (written above) keeps meam/spline
+                deck = write_deck(scene, surface="external")
             if ranks > 1 or notes:
                 # The viscosity LAMMPS leaves unset for type pairs i > j is read from uninitialised memory: in a
                 # fresh lmp process it is zero (LAMMPS's own example runs so, on 1 and 4 ranks alike); inside a
@@ -119,10 +125,7 @@ class LammpsEngine(Engine):
 
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
         """Seconds per fix nve step without output (one force evaluation a step)."""
-        deck, install = write_deck(scene), None
         route, eam = surface_route(scene, ranks)
-        if route == "external":
-            deck = with_external(deck, eam.surface_tension)
-            install = lambda lmp: SurfaceCallback(lmp, eam.h, eam.mass, eam.surface_tension).install()  # noqa: E731
-        t = time_steps(deck, Path(folder), steps, ranks, install)
+        deck = write_deck(scene, surface=route or "meam-spline")
+        t = time_steps(deck, Path(folder), steps, ranks, surface_callback(route, eam))
         return {"seconds_per_step": t, "seconds_per_force_evaluation": t}

@@ -18,12 +18,13 @@ import numpy as np
 
 from ...neighbors import VerletList
 from ...physics.surface_tension import surface_energy_and_forces
+from .commands import num
 
 FIX_ID = "twv_surface"
 
 
 def external_commands(kappa: float) -> list[str]:
-    from .commands import num
+    """The deck lines of the fix external route (the callback itself is set in-process)."""
     return [f"fix {FIX_ID} all external pf/callback 1 1   # surface energy {num(kappa)} sum |grad rho|^2 "
             "(NumPy callback: twoview.engines.lammps.surface_external)",
             f"fix_modify {FIX_ID} energy yes"]
@@ -59,23 +60,3 @@ class SurfaceCallback:
     def install(self) -> None:
         self.lmp.set_fix_external_callback(FIX_ID, self, None)
 
-
-def with_external(deck, kappa: float):
-    """The deck with meam/spline replaced by eam/alloy alone plus the fix external of the surface energy."""
-    import dataclasses
-    setup = []
-    for ln in deck.setup:
-        if ln.startswith("# meam/spline needs") or ln.startswith("pair_coeff * * meam/spline "):
-            continue
-        if ln.startswith("pair_style hybrid/overlay eam/alloy meam/spline"):
-            setup.append("pair_style eam/alloy")
-            continue
-        if ln.startswith("pair_coeff * * eam/alloy "):
-            setup.append("pair_coeff * * " + ln[len("pair_coeff * * eam/alloy "):])
-            setup += external_commands(kappa)
-            continue
-        setup.append(ln)
-    if not any(ln.startswith(f"fix {FIX_ID} ") for ln in setup):
-        raise ValueError("the deck has no eam/alloy + meam/spline surface energy to replace")
-    files = {k: v for k, v in deck.files.items() if k != "spam.meam.spline"}
-    return dataclasses.replace(deck, setup=setup, files=files)

@@ -40,6 +40,14 @@ with the self term, rho_i = m w(0) + sum_j m w(r_ij), w(r < h) = 5/(pi h^2)(1 - 
   does not: on a flat edge of a square lattice the surface row itself weighs 2/3 of the neighbours and
   a = w1/(2 w1 + w2) ~ 0.498 (w1, w2 the weights at one and sqrt(2) spacings), the same for a strip two
   particles thick; on a hexagonal edge a = 0.4.  Isolated particles have no tensor (NaN) and are left out.
+  It did not separate the string fluid from the column with surface energy (0.68 against 0.67 at n = 640);
+  :func:`clumping_measure` (the third-nearest over the nearest neighbour distance) is the one reported.
+
+* The measures of a whole run (:func:`run_measures`): the frame at the end of the damping against the exact
+  hydrostatic profile, with each particle's mass coordinate taken from its lattice row (the rows keep their
+  mass while the velocities are damped); pressure maps at the release and 10 and 20 later on a grid fixed
+  in the column's units (x from -W to 2 W, y from -0.05 W to 1.15 W, 64 cells per W); the tensile area
+  fraction and the clumped fraction at each; :func:`convergence` compares successive sizes.
 """
 
 from __future__ import annotations
@@ -53,7 +61,7 @@ from ..neighbors import pairs_within
 from ..physics.kernels import kernel_self, lucy_weight
 from ..physics.spam import density_sum
 from ..physics.spam_column import column_depth, density_at_depth
-from ..trajio import frame_steps, iter_frames
+from ..trajio import frame_steps, iter_frames, last_frame
 
 
 def _masses(m, n: int) -> np.ndarray:
@@ -407,15 +415,15 @@ def hydrostatics(scene, run_dir) -> dict:
 
 
 def run_measures(scene, run_dir) -> dict:
+    """Everything twoview measures of one spam-column run: hydrostatics at the end of the damping, pressure
+    maps, tensile area fractions and clumped fractions at the stages, the anisotropy measure at the end."""
     check_column(scene, run_dir)
     run_dir = Path(run_dir)
     geo = geometry_of(scene)
     times = stage_times(scene)
     maps = frame_pressure_maps(run_dir, geo["mass"], geo["h"], times, window_of(scene), cells_of(scene),
                                scene.run.dt)
-    last = None
-    for last in iter_frames(run_dir / "traj.dump"):
-        pass
+    last = last_frame(run_dir / "traj.dump")
     strings = string_measure(last.x[:, :2], geo["mass"], last.lo, last.hi, last.periodic)
     return {"hydrostatics": hydrostatics(scene, run_dir), "maps": maps,
             "tensile_fraction": [area_fraction(g["tensile"], g["inside"]) for _, _, _, g in maps],

@@ -419,3 +419,45 @@ def test_energy_after_control_is_the_record_of_the_free_part(tmp_path):
                                                                                    rel=1e-12)
     # the damping removes energy before step 20: the whole run's record sees that, the free part does not
     assert s["energy"]["max_abs_rel_error"] > 10 * after["max_abs_rel_error"]
+
+
+def test_hydrostatic_deviation_refuses_bad_arguments_and_uses_a_given_mass_coordinate():
+    from twoview.analysis.spam_column import hydrostatic_deviation
+    from twoview.physics.spam_column import column_depth, density_at_depth
+    x = np.column_stack([np.zeros(3), [3.0, 2.0, 1.0]])
+    rho = np.ones(3)
+    for g, w, h in ((0.0, 1.0, 1.0), (0.1, 0.0, 1.0), (0.1, 1.0, 0.0)):
+        with pytest.raises(ValueError, match="positive"):
+            hydrostatic_deviation(x, rho, 1.0, g, w, h)
+    for bad_x, bad_rho in ((x, np.ones(2)), (np.zeros((0, 2)), np.ones(0))):
+        with pytest.raises(ValueError, match="one density per particle"):
+            hydrostatic_deviation(bad_x, bad_rho, 1.0, 0.1, 1.0, 1.0)
+    # a row of 10 particles (mass 1 each, width 10) whose heights scatter: ranked one by one they spread over
+    # the row's mass; given the row's own mass coordinate (half the row above its middle: mu = 0.5) each has
+    # exactly the exact density there
+    g, n = 0.1, 10
+    y = 5.0 + np.linspace(-0.01, 0.01, n)
+    xs = np.column_stack([np.arange(n) + 0.5, y])
+    exact = float(density_at_depth(column_depth(0.5, g), g))
+    given = hydrostatic_deviation(xs, np.full(n, exact), 1.0, g, float(n), 0.01, exclude=0.0, mu=np.full(n, 0.5))
+    assert given["max_abs"] < 1e-12
+    ranked = hydrostatic_deviation(xs, np.full(n, exact), 1.0, g, float(n), 0.01, exclude=0.0)
+    assert ranked["max_abs"] > 1e-3
+
+
+def test_clip_to_cell_clears_periodic_images_along_y_too_and_masks_must_match():
+    from types import SimpleNamespace
+
+    from twoview.analysis.spam_column import _clip_to_cell, area_fraction, mask_overlap
+    grid = {"xc": np.array([-1.0, 0.5, 1.5]), "yc": np.array([-0.5, 0.5, 2.5])}
+    for key in ("inside", "positive", "tensile"):
+        grid[key] = np.ones((3, 3), bool)  # rows in y, columns in x
+    _clip_to_cell(grid, SimpleNamespace(periodic=(False, True, False), lo=np.array([0.0, 0.0]),
+                                        hi=np.array([2.0, 2.0])))
+    # y periodic on [0, 2): the rows at y = -0.5 and 2.5 go, x is left alone
+    assert grid["inside"].tolist() == [[False] * 3, [True] * 3, [False] * 3]
+    with pytest.raises(ValueError, match="differ in shape"):
+        mask_overlap(np.ones((2, 2), bool), np.ones((2, 3), bool))
+    with pytest.raises(ValueError, match="differ in shape"):
+        area_fraction(np.ones((2, 2), bool), np.ones(4, bool))
+    assert np.isnan(area_fraction(np.zeros((2, 2), bool), np.zeros((2, 2), bool)))

@@ -154,8 +154,10 @@ def test_meam_spline_file_holds_the_mapping():
     # U(n) = 2 kappa n (slopes 2 kappa at both ends), g(c) = c
     assert [float(v) for v in lines[23].split()] == pytest.approx([2 * kappa, 2 * kappa], rel=1e-14)
     assert [float(v.split()[1]) for v in lines[34:36]] == [-1.0, 1.0]
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="at least 2 knots"):
         meam_spline_text(h, m, kappa, knots=1)
+    two = meam_spline_text(h, m, kappa, knots=2).splitlines()  # the smallest spline LAMMPS reads
+    assert two[3] == "2" and two[5:7] == ["0.0 0.0 0.0", "3.0 0.0 0.0"] and two[-1] == "1.0 1.0 0.0"
 
 
 def test_lammps_surface_energy_matches_the_reference_step_for_step(tmp_path):

@@ -213,3 +213,24 @@ def test_surface_route_choice():
     # no surface energy, no route: the deck is eam/alloy alone
     plain = load_scene("spam-column", ["equilibration=1", "collapse=0", "surface_tension=0"], {"integrator": "verlet"})
     assert surface_route(plain, 1) == (None, None)
+
+
+def test_a_failing_surface_callback_makes_the_run_an_error_not_ok(tmp_path, monkeypatch):
+    # ctypes prints and ignores an exception raised inside a LAMMPS callback: LAMMPS would go on without the
+    # surface forces.  The run must not say ok.
+    import twoview.engines.lammps.surface_external as ext
+    real, calls = ext.surface_energy_and_forces, []
+
+    def failing(*args, **kw):
+        calls.append(1)
+        if len(calls) > 5:
+            raise MemoryError("no room for the pair arrays")
+        return real(*args, **kw)
+
+    from twoview.errors import EngineError
+    monkeypatch.setattr(ext, "surface_energy_and_forces", failing)
+    with pytest.raises(EngineError, match="surface-energy callback .* failed at step 5: MemoryError"):
+        run_scene(load_scene("spam-column", ["equilibration=1", "collapse=0"], {"integrator": "verlet"}),
+                  tmp_path / "r", "lammps", progress=False)
+    assert not (tmp_path / "r" / "summary.json").exists() or \
+        '"status": "ok"' not in (tmp_path / "r" / "summary.json").read_text()

@@ -11,7 +11,7 @@ from .capabilities import caveats, surface_energy_term, unsupported
 from .deck import write_deck
 from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
-from .surface_external import SurfaceCallback
+from .surface_external import SurfaceInstaller
 from .tabulation import pair_force_error
 
 VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with velocity Verlet (fix nve), "
@@ -58,7 +58,7 @@ def surface_callback(route, eam):
     """``install(lmp)`` of the fix external route's callback, or None for the other routes."""
     if route != "external":
         return None
-    return lambda lmp: SurfaceCallback(lmp, eam.h, eam.mass, eam.surface_tension).install()
+    return SurfaceInstaller(eam.h, eam.mass, eam.surface_tension)
 
 
 class LammpsEngine(Engine):
@@ -117,6 +117,9 @@ class LammpsEngine(Engine):
                 measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None
                 ex = run_inprocess(deck, folder, label, progress, measure=measure, checkpoint_every=checkpoint_every,
                                    resume=resume, install=install)
+                if install is not None and install.failure:
+                    ex.status = "error"
+                    ex.message = f"the surface-energy callback (fix external) failed at {install.failure}"
         except EngineError as err:
             return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
         return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,

@@ -38,9 +38,20 @@ class SurfaceCallback:
 
     def __init__(self, lmp, h: float, mass: float, kappa: float):
         self.lmp, self.h, self.mass, self.kappa = lmp, float(h), float(mass), float(kappa)
-        self.calls, self.list, self.box = 0, None, None
+        self.calls, self.list, self.box, self.failure = 0, None, None, None
 
     def __call__(self, caller, ntimestep, nlocal, tag, x, f):
+        # an exception here would be printed by ctypes and ignored by LAMMPS, which would go on without the
+        # surface forces: it is kept instead, the forces are made NaN (LAMMPS's watch stops the run), and the
+        # engine reports the run as an error with this message
+        try:
+            self._forces(ntimestep, nlocal, tag, x, f)
+        except Exception as err:  # noqa: BLE001 - every failure must reach the run's status
+            if self.failure is None:
+                self.failure = f"step {ntimestep}: {type(err).__name__}: {err}"
+            f[:nlocal, :] = np.nan
+
+    def _forces(self, ntimestep, nlocal, tag, x, f):
         self.calls += 1
         lo, hi, _, _, _, periodicity, _ = self.lmp.extract_box()
         per = tuple(bool(p) for p in periodicity[:2])
@@ -60,3 +71,20 @@ class SurfaceCallback:
     def install(self) -> None:
         self.lmp.set_fix_external_callback(FIX_ID, self, None)
 
+
+
+class SurfaceInstaller:
+    """``install(lmp)`` for run_inprocess: makes the callback of one run and keeps it, so that a failure inside
+    it (``failure``) reaches the run's status."""
+
+    def __init__(self, h: float, mass: float, kappa: float):
+        self.h, self.mass, self.kappa = h, mass, kappa
+        self.callback = None
+
+    def __call__(self, lmp) -> None:
+        self.callback = SurfaceCallback(lmp, self.h, self.mass, self.kappa)
+        self.callback.install()
+
+    @property
+    def failure(self) -> str | None:
+        return None if self.callback is None else self.callback.failure

@@ -178,22 +178,16 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""),
                                              title=f"twoview {__version__}")
         skin = float(f"{0.3 * eam.h:.6g}")
         elements = " ".join(["X"] * int(scene.particles.types.max()))
-        if kappa and surface == "external":
-            setup += ["pair_style eam/alloy",
-                      f"pair_coeff * * spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an embedded-atom "
-                      "potential", *external_commands(kappa)]
-        elif kappa:
+        coeff = f"spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an embedded-atom potential"
+        if kappa and surface != "external":
             files["spam.meam.spline"] = meam_spline_text(eam.h, eam.mass, kappa, title=f"twoview {__version__}")
             setup += ["# meam/spline needs newton on: LAMMPS's default, which this deck keeps",
                       "pair_style hybrid/overlay eam/alloy meam/spline",
-                      f"pair_coeff * * eam/alloy spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an "
-                      "embedded-atom potential",
+                      f"pair_coeff * * eam/alloy {coeff}",
                       f"pair_coeff * * meam/spline spam.meam.spline {elements}   # surface energy "
                       f"{num(kappa)} sum |grad rho|^2 (Hoover 2007, VI)"]
-        else:
-            setup += ["pair_style eam/alloy",
-                      f"pair_coeff * * spam.eam.alloy {elements}   # SPAM, P = rho^3 - rho^2, as an embedded-atom "
-                      "potential"]
+        else:  # no surface energy, or its fix external (the callback is set in-process)
+            setup += ["pair_style eam/alloy", f"pair_coeff * * {coeff}", *(external_commands(kappa) if kappa else [])]
         pairs = pairs or [eam]
     skin = neighbor_skin(scene, skin)
     if bonds and not pairs:

@@ -158,6 +158,47 @@ class SmoothParticles:
 
 
 @dataclass(frozen=True)
+class ElasticPlasticSolid:
+    """A smooth-particle elastic-perfectly-plastic solid in plane strain (Hoover 2007, section VII).
+
+    The particles of type ``type`` form one body, each of reference volume (area) ``volume`` and kernel radius
+    ``radius`` (a pair interacts within h = 2 ``radius`` of the reference configuration).  Linear elasticity
+    (``youngs``, ``poisson``) as a hypoelastic stress rate, von Mises yield at ``yield_stress`` (+ ``hardening``
+    times the plastic strain), artificial viscosity ``q1``, ``q2`` and hourglass control ``hourglass``, as
+    LAMMPS's pair smd/tlsph integrates them (the equations: twoview.engines.reference.tlsph).  ``density`` is
+    the reference density; ``heat_capacity`` enters nothing here but is part of LAMMPS's material card.
+    """
+
+    density: float
+    youngs: float
+    poisson: float
+    yield_stress: float
+    volume: float
+    radius: float
+    hardening: float = 0.0
+    q1: float = 0.06
+    q2: float = 0.0
+    hourglass: float = 10.0
+    heat_capacity: float = 1.0
+    type: int = 1
+    kind: str = field(default="tlsph", init=False)
+
+
+@dataclass(frozen=True)
+class BallContact:
+    """Rigid balls (each one particle of type ``type``, moved by velocity Verlet) pressing on a solid through the
+    purely repulsive phi(r) = (k / 2.5)(rc - r)^2.5 for r < rc, r the distance from the ball's centre to a solid
+    particle (``stiffness`` k, ``cutoff`` rc = ball radius + the particles' contact radius); ``radius`` is the
+    ball's radius."""
+
+    stiffness: float
+    cutoff: float
+    radius: float
+    type: int = 2
+    kind: str = field(default="ball_contact", init=False)
+
+
+@dataclass(frozen=True)
 class Gravity:
     """Uniform field g along -y: potential energy m g y."""
 

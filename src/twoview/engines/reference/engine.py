@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ...monitor import Progress, check_energy, energy_scale
+from ...errors import EngineError
 from ...physics.kernels import check_kernel
 from ...physics.spam import EOS, HEAT_FLUX
 from ...rundir import format_thermo_row
@@ -23,6 +24,7 @@ from ...space import wrap
 from ...trajio import write_frame
 from ..base import Engine, RunResult
 from . import checkpoint
+from .solid import solid_reasons, solid_time_loop
 from .steppers import STEPPERS, kinetic_energy
 from .system import System
 from .terms import TERMS, SpamStateError, State
@@ -67,6 +69,8 @@ class ReferenceEngine(Engine):
     max_ranks = 1
 
     def unsupported(self, scene) -> list[str]:
+        if any(o.kind == "tlsph" for o in scene.interactions):
+            return solid_reasons(scene)
         reasons = []
         missing = sorted({k for k in scene.kinds() if k not in TERMS and k not in ("kinetic_control",
                                                                                    "lateral_release")})
@@ -103,9 +107,18 @@ class ReferenceEngine(Engine):
 
     checkpoints = True
 
+    def checkpoint_problem(self, scene, ranks: int = 1) -> str | None:
+        if any(o.kind == "tlsph" for o in scene.interactions):
+            return "checkpoints are not available for smooth-particle solids (their state is more than x, v)"
+        return None
+
     def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True, checkpoint_every: int = 0,
             resume: bool = False) -> RunResult:
         self.check(scene)
+        if any(o.kind == "tlsph" for o in scene.interactions):
+            if checkpoint_every or resume:
+                raise EngineError("checkpoints are not available for smooth-particle solids")
+            return solid_time_loop(scene, Path(folder), progress)
         return _time_loop(scene, Path(folder), progress, checkpoint_every, resume)
 
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:

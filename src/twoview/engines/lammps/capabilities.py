@@ -16,6 +16,9 @@ sph; masses per type; frozen axes as fix setforce; 2D or 3D), or when it is exac
 molecular dynamics (:func:`md_equivalent`: inviscid, non-conducting, no
 Monaghan's trick; P = rho^2/2 is Lucy-potential MD, P = rho^3 - rho^2 with Lucy
 summation density is eam/alloy, and its surface energy meam/spline).
+
+Solids: one smooth-particle elastic-plastic body (pair smd/tlsph, fix smd/integrate_tlsph) and balls pressing on
+it (one particle each, fix nve, a lepton contact law), 2D, open boundaries (twoview.engines.lammps.smd_deck).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import numpy as np
 
 from ...physics.kernels import kernel_self
 from ...scene.model import EmbeddedAtom, PairPotential
+from .smd_deck import solid_reasons
 
 MD_KINDS = {"harmonic_bonds", "pair", "eam", "gravity", "mirror_wall", "kinetic_control", "lateral_release"}
 
@@ -115,6 +119,8 @@ def unsupported(scene) -> list[str]:
     sph = next((o for o in scene.interactions if o.kind == "spam"), None)
     if sph is not None:
         return [] if md_equivalent(scene, sph) is not None else _sph_reasons(scene, sph)
+    if any(o.kind == "tlsph" for o in scene.interactions):
+        return solid_reasons(scene)
     reasons = []
     missing = sorted({k for k in scene.kinds() if k not in MD_KINDS})
     if missing:

@@ -24,6 +24,7 @@ from ...safe_text import check_title
 from ...space import minimum_image
 from .capabilities import md_equivalent, unsupported
 from .commands import DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands
+from .smd_deck import write_smd_deck
 from .sph_deck import write_sph_deck
 from .surface_external import external_commands
 from .tables import bond_table_text, table_text
@@ -40,6 +41,8 @@ def write_deck(scene, surface: str = "meam-spline") -> Deck:
     reasons = unsupported(scene)
     if reasons:
         raise EngineUnavailable(f"the lammps engine cannot run scene {scene.name}: " + "; ".join(reasons))
+    if any(o.kind == "tlsph" for o in scene.interactions):
+        return write_smd_deck(scene)
     sph = next((o for o in scene.interactions if o.kind == "spam"), None)
     if sph is None:
         return write_md_deck(scene)

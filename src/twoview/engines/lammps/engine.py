@@ -11,6 +11,7 @@ from .capabilities import caveats, surface_energy_term, unsupported
 from .deck import write_deck
 from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
+from .smd_deck import deleted_particles
 from .surface_external import SurfaceInstaller
 from .tabulation import pair_force_error
 
@@ -81,6 +82,9 @@ class LammpsEngine(Engine):
         if ranks > 1:
             return "checkpoints of the lammps engine are written in-process: run without --np"
         if write_deck(scene).single_run:
+            if any(o.kind == "tlsph" for o in scene.interactions):
+                return ("checkpoints are not available for LAMMPS solid decks (smd/tlsph advances the stress in "
+                        "every run's setup: the deck must run as one run command)")
             return ("checkpoints are not available for LAMMPS SPH decks (fix sph must run as one run command); "
                     "use the reference engine")
         return None
@@ -120,6 +124,9 @@ class LammpsEngine(Engine):
                 if install is not None and install.failure:
                     ex.status = "error"
                     ex.message = f"the surface-energy callback (fix external) failed at {install.failure}"
+            deleted = deleted_particles(folder) if any(o.kind == "tlsph" for o in scene.interactions) else None
+            if deleted and ex.status == "ok":  # LAMMPS goes on without the particle: the run is not what was asked
+                ex.status, ex.message = "unstable", deleted
         except EngineError as err:
             return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
         return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,

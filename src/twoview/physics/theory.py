@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from . import chain, column, heat_conduction, lucy_fluid
+from . import chain, column, heat_conduction, lucy_fluid, solid_theory
 
 
 class NotApplicable(ValueError):
@@ -66,6 +66,25 @@ def _heat_continuum(c: dict) -> tuple[float, float]:
     return expected, (1.0 + HEAT_NEXT_ORDERS) * bound * expected
 
 
+def _solid(key: str) -> Callable[[dict], float]:
+    """Exact elastic and elastic-plastic values of a solid's parameters (physics.solid_theory)."""
+    def f(c: dict) -> float:
+        e, nu, rho, y = c["youngs"], c["poisson"], c["density"], c["yield_stress"]
+        k = solid_theory.elastic_constants(e, nu)
+        if key == "p_wave_speed":
+            return solid_theory.wave_speeds(e, nu, rho)[0]
+        if key == "s_wave_speed":
+            return solid_theory.wave_speeds(e, nu, rho)[1]
+        if key == "m_modulus":
+            return k["m_modulus"]
+        if key == "yield_strain":
+            return y / (2.0 * k["shear"])
+        if key == "sxx_final":
+            return float(solid_theory.uniaxial_strain_stress([c["time"]], c["rate"], e, nu, y)["sxx"][0])
+        return y
+    return f
+
+
 @dataclass(frozen=True)
 class Theory:
     function: Callable[[dict], float | tuple[float, float]]
@@ -90,6 +109,18 @@ THEORIES: dict[str, Theory] = {
                                              "through the integrator's factor per step, with the allowance "
                                              "1.1 (M2^p C (kh)^2 + |M2^p - 1|) of the discretisation "
                                              "(physics.heat_conduction)", gives_allowance=True),
+    "solid_p_wave_speed": Theory(_solid("p_wave_speed"), "P-wave speed sqrt((K + 4G/3)/rho) of linear elasticity "
+                                 "in plane strain (physics.solid_theory)"),
+    "solid_s_wave_speed": Theory(_solid("s_wave_speed"), "shear-wave speed sqrt(G/rho) (physics.solid_theory)"),
+    "solid_uniaxial_modulus": Theory(_solid("m_modulus"), "the uniaxial-strain modulus K + 4G/3: d sigma_xx / d eps "
+                                     "of linear elasticity with eps_yy = eps_zz = 0 (physics.solid_theory)"),
+    "solid_yield_stress": Theory(_solid("yield_stress"), "von Mises: on the yield surface the equivalent stress "
+                                 "sqrt(3/2) |dev sigma| equals Y (perfect plasticity, no hardening)"),
+    "solid_yield_strain": Theory(_solid("yield_strain"), "uniaxial strain reaches the yield surface at |eps| = "
+                                 "Y / 2G (sqrt(3/2)|2G dev eps| = 2G |eps|; physics.solid_theory)"),
+    "solid_uniaxial_sxx_final": Theory(_solid("sxx_final"), "sigma_xx of hypoelastic perfect plasticity under "
+                                       "uniaxial strain at the run's end: K eps + (2/3) Y sign eps, eps = ln(1 + "
+                                       "rate t) (physics.solid_theory)"),
     "hydrostatic_height": Theory(_hydrostatic_height, "height of a cold triangular-lattice column of n/width "
                                  "particles per unit width in gravity g (physics.column)"),
 }

@@ -24,6 +24,7 @@ from .workflows.analysis import entropy_workflow, fields_workflow, partition_wor
 from .workflows.check import check_run
 from .workflows.collect import collect
 from .workflows.column import column_workflow
+from .workflows.penetration import penetration_workflow, run_and_draw
 from .workflows.spam_column import spam_column_workflow
 from .workflows.interpenetration import interpenetration_workflow
 from .workflows.run import prepare, resume_run, run_scene
@@ -269,6 +270,21 @@ def build_parser() -> Parser:
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     p.add_argument("--times", type=_time_list, metavar="LIST", help="md-column snapshot times (default: five over the "
                    "collapse)")
+    p.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    p = sub.add_parser("penetration", help="the ball and plate of penetration runs: Fig. 11 analogue, histories",
+                       description="For penetration runs (Hoover 2007, Fig. 11), e.g. one per engine: the ball's "
+                       "velocity and depth and the plate's deflection and plastic zone at t = 4, 12, 20, the ball's "
+                       "histories compared pairwise, fig11.png (the plate coloured by plastic strain, one column per "
+                       "run) and history.png, with penetration.json. Without RUN_DIR, first runs the scene on both "
+                       "engines into OUT/reference and OUT/lammps (--set and --quick apply) and writes the figures "
+                       "into OUT/figures.", epilog="examples:\n  twoview penetration --quick -o out/fig11\n"
+                       "  twoview penetration out/ref out/lmp -o out/fig11", formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run_dirs", nargs="*", metavar="RUN_DIR")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="scene parameters of the runs it makes (without RUN_DIR), e.g. --set spacing=1.0")
+    p.add_argument("--quick", action="store_true", help="without RUN_DIR: the plate at spacing 1 (1200 particles, "
+                   "a minute on each engine) instead of 0.5")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
     p = sub.add_parser("validate", help="run a scene's validation cases and write the report",
@@ -524,6 +540,31 @@ def _print_spam_column(r, out) -> int:
     return 0
 
 
+def cmd_penetration(args) -> int:
+    if args.run_dirs:
+        if args.sets or args.quick:
+            raise InputError("--set and --quick are for the runs twoview penetration makes itself; with RUN_DIR "
+                             "give neither")
+        r = penetration_workflow(args.run_dirs, args.out)
+        figures = Path(args.out)
+    else:
+        check_output_dir(args.out)
+        scene = load_scene("penetration", (["spacing=1.0"] if args.quick else []) + list(args.sets))
+        r = run_and_draw(scene, args.out, progress=not args.quiet)
+        figures = Path(args.out) / "figures"
+    fmt = lambda v, f: "n/a" if v is None else format(v, f)  # noqa: E731
+    for label, run in r["runs"].items():
+        m = run["measures"]
+        at = "; ".join(f"t = {t:g}: vy {fmt(m.get(f'ball_vy_t{t:g}'), '.3f')}, depth {fmt(m.get(f'depth_t{t:g}'), '.2f')}"
+                       for t in (4, 12, 20))
+        print(f"{label} (s = {run['spacing']:g}, {fmt(run['wall_seconds'], '.3g')} s): {at}")
+    for c in r["comparisons"]:
+        print(f"{c['a']} vs {c['b']}: ball vy differs by at most {c['max_vy_difference']:.3g} (t = "
+              f"{c['time_max_vy_difference']:g}), depth by {c['max_depth_difference']:.3g}")
+    print(f"-> {figures}/fig11.png, {figures}/history.png, {figures}/penetration.json")
+    return 0
+
+
 def cmd_column(args) -> int:
     first = load_scene(str(Path(args.run_dirs[0]) / "scene.toml"))
     if first.builder == "spam-column":
@@ -547,7 +588,8 @@ def cmd_column(args) -> int:
 COMMANDS = {"scenes": cmd_scenes, "show": cmd_show, "deck": cmd_deck, "run": cmd_run, "collect": cmd_collect,
             "check": cmd_check, "resume": cmd_resume,
             "compare": cmd_compare, "study": cmd_study, "validate": cmd_validate, "fields": cmd_fields,
-            "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration, "column": cmd_column}
+            "entropy": cmd_entropy, "partition": cmd_partition, "interpenetration": cmd_interpenetration, "column": cmd_column,
+            "penetration": cmd_penetration}
 
 
 class Terminated(KeyboardInterrupt):

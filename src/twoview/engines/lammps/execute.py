@@ -18,6 +18,7 @@ import os
 import re
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -140,6 +141,29 @@ def _save_checkpoint(lmp, deck, folder: Path, record: dict) -> None:
             old.unlink(missing_ok=True)
 
 
+@contextlib.contextmanager
+def c_stdout_silenced():
+    """Send what C code prints to stdout (e.g. MACHDYN's banners, printed even with -screen none) to /dev/null
+    for the duration: twoview's own output stays readable.  Python's sys.stdout is flushed first and C's stdio
+    buffer before fd 1 is restored."""
+    libc = ctypes.CDLL(None)
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError, AttributeError):  # no usable fd 1 (e.g. captured output): nothing to silence
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        libc.fflush(None)
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
 def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None,
                   checkpoint_every: int = 0, resume: bool = False, install=None) -> Execution:
     """Run the deck in this process.  ``measure(lmp, step) -> dict``, if given, is called after the
@@ -169,7 +193,8 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
         lmp = lmp_cls(cmdargs=["-log", "none" if resume else "log.lammps", "-screen", "none", "-nocite"])
         if resume:
             lmp.command("log log.lammps append")
-        lmp.commands_list(setup)
+        with c_stdout_silenced():
+            lmp.commands_list(setup)
         lmp.commands_list(replay)
         if install is not None:
             install(lmp)

@@ -159,7 +159,7 @@ def write_smd_deck(scene) -> Deck:
                 dump_every=d_every, dump_columns=DUMP, dump_names=NAMES, single_run=True)
 
 
-_DELETED = re.compile(r"deleting particle \[(\d+)\] because det\(F\)=(\S+)")
+_DELETED = re.compile(r"deleting particle \[(\d+)\] because det\(F\)=([-+0-9.eEnaif]+?)f?\s")  # LAMMPS writes ...=0.07f
 
 
 def deleted_particles(folder: Path) -> str | None:

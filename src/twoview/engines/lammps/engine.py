@@ -21,7 +21,7 @@ VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with
 
 def scan_thermo(folder, dt: float) -> tuple[str, str]:
     """Status from thermo.csv after a run that could not be watched (mpiexec, bare lmp)."""
-    bad = first_bad(Path(folder), dt)
+    bad = first_bad(Path(folder), dt) or deleted_particles(folder)
     return ("unstable", bad) if bad else ("ok", "")
 
 

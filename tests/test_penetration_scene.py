@@ -432,3 +432,16 @@ def test_uniaxial_strain_elastic_limit(tmp_path):
     # time: |d eps| = 0.02 * 0.1 / (1 - 0.02 t) < 2.1e-3)
     y_strain = 0.5 * (1 + NU) / E
     assert y_strain <= o["yield_onset_strain"] < y_strain + 2.1e-3
+
+
+def test_convergence_differences_of_successive_spacings():
+    # exact arithmetic on made-up measures: |a - b| per key, coarsest spacing first, None where one is missing
+    from twoview.scenes.penetration import convergence
+    obs = {0.25: {"depth_t20": 27.5, "ball_vy_t20": -1.35}, 1.0: {"depth_t20": 26.75, "ball_vy_t20": -1.25},
+           0.5: {"depth_t20": 27.25, "ball_vy_t20": -1.375, "plastic_area_t20": 3.0}}
+    out = convergence(obs)
+    assert [c["spacings"] for c in out] == [[1.0, 0.5], [0.5, 0.25]]
+    assert out[0]["differences"]["depth_t20"] == 0.5 and out[1]["differences"]["depth_t20"] == 0.25
+    assert out[0]["differences"]["ball_vy_t20"] == 0.125
+    assert out[0]["differences"]["plastic_area_t20"] is None and out[1]["differences"]["bottom_deflection_t20"] is None
+    assert convergence({1.0: {}}) == []

@@ -184,6 +184,23 @@ def _m_history_difference(ctx, runs, quantity="vy"):
                      f"[{c['t_start']:g}, {c['t_end']:g}] ({c['n_times']} frames)")]
 
 
+CONVERGENCE_KEYS = ("ball_vy_t20", "depth_t20", "bottom_deflection_t20", "plastic_area_t20")
+
+
+def convergence(observables: dict) -> list[dict]:
+    """Differences |a - b| of the t = 20 measures between successive spacings (``observables``: spacing ->
+    summary observables), coarsest first; None where either run lacks the measure."""
+    out = []
+    spacings = sorted(observables, reverse=True)
+    for a, b in zip(spacings[:-1], spacings[1:]):
+        diff = {}
+        for k in CONVERGENCE_KEYS:
+            va, vb = observables[a].get(k), observables[b].get(k)
+            diff[k] = None if va is None or vb is None else abs(va - vb)
+        out.append({"spacings": [a, b], "differences": diff})
+    return out
+
+
 def _impact_runs(ctx, engine: str) -> dict:
     """spacing -> run of the impact on ``engine`` (the runs named ENGINE-s...)."""
     return {r.scene.parameters["spacing"]: r for name, r in ctx.runs.items()
@@ -222,6 +239,13 @@ def _report(ctx) -> ValidationReport:
                                      f"{_fmt(o.get(f'plastic_area_t{t}'), '.0f')}" for t in (4, 12, 20))
                          + f"; momentum change {_fmt(o.get('momentum_change'), '.2g')}.")
             extra.setdefault(e, {})[f"{s:g}"] = {"wall_seconds": r.summary["wall_seconds"], "observables": o}
+    for e, runs in (("reference", ref), ("lammps", lmp)):
+        conv = convergence({s: r.summary.get("observables") or {} for s, r in runs.items()})
+        if conv:
+            notes.append(f"{e}, convergence with the spacing (differences of successive resolutions): " + "; ".join(
+                f"s = {c['spacings'][0]:g} vs {c['spacings'][1]:g}: " + ", ".join(
+                    f"{k} {_fmt(c['differences'][k], '.3g')}" for k in CONVERGENCE_KEYS) for c in conv) + ".")
+            extra.setdefault("convergence", {})[e] = conv
     for s in both:
         c = compare_histories(ref[s].dir, lmp[s].dir)
         notes.append(f"s = {s:g}, reference vs LAMMPS over t in [{c['t_start']:g}, {c['t_end']:g}]: the ball's vy "

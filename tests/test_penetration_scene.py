@@ -143,12 +143,12 @@ def test_bad_parameters_exit_2_naming_the_key(scene, setting, key, tmp_path, cap
     assert key in line
 
 
-@pytest.mark.parametrize("engine,says", [("lammps", "fix smd/integrate_tlsph"), ("reference", "verlet")])
-def test_rk4_is_refused_for_the_solid_on_both_engines(engine, says, tmp_path, capsys):
+def test_rk4_is_refused_for_the_solid_on_lammps(tmp_path, capsys):
+    # LAMMPS integrates the solid with fix smd/integrate_tlsph only (the reference engine offers rk4 as well)
     out = tmp_path / "out"
-    line = refused(["run", "penetration", "--engine", engine, "--integrator", "rk4", "-q", "-o", str(out)],
+    line = refused(["run", "penetration", "--engine", "lammps", "--integrator", "rk4", "-q", "-o", str(out)],
                    capsys, out)
-    assert "rk4" in line and says in line
+    assert "rk4" in line and "fix smd/integrate_tlsph" in line
 
 
 def test_penetration_command_refuses_run_dirs_with_set_and_runs_of_other_scenes(tmp_path, capsys):

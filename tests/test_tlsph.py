@@ -369,3 +369,214 @@ def test_step_for_step_agreement_with_lammps(tmp_path):
     assert np.max(frames[nsteps][:, 5]) > 1e-3 and np.min(frames[nsteps][:-1, 5]) < 1e-3
     print("largest relative differences from LAMMPS over", nsteps, "steps:", worst)
     assert all(val < 1e-10 for val in worst.values()), worst
+
+
+# ==============================================================================================================
+# RK4 on the solid (TlsphSystem.rk4_step): classic RK4 on the ODE in the full state y = (x, v, sigma, eps_p, esph),
+# the continuum hypoelastic-plastic stress rate, and a radial return after each step (the module docstring of
+# twoview.engines.reference.tlsph, "RK4").  Not LAMMPS's scheme: nothing here is compared with LAMMPS.
+# ==============================================================================================================
+
+from twoview.engines.reference.tlsph import stress_rate  # noqa: E402
+from twoview.physics.solid_theory import uniaxial_strain_stress  # noqa: E402
+
+ELASTIC = Material(density=1.0, youngs=25.0, poisson=0.3, q1=0.0, q2=0.0, hourglass=10.0, heat_capacity=1.0,
+                   yield_stress=1e9)
+
+
+def ball_on_particle(dt, material=ELASTIC, ball_mass=10.0, v0=0.5, rc=0.75, overlap=0.25, stiffness=50.0):
+    """A free 20 x 4 plate and a heavy ball right above its top-row particle at x = 0.5, already inside that
+    particle's contact range rc < spacing: the ball can reach no other particle (the neighbours are >= 1 > rc away
+    sideways, the next row deeper down), and over the runs below it stays in range (checked), so no contact pair
+    comes into or leaves the range.  Returns (system, index of the touched particle)."""
+    plate = lattice(20, 4)
+    top = int(np.argmin(np.abs(plate[:, 0] - 0.5) + np.abs(plate[:, 1] + 0.5)))
+    x = np.r_[plate, [[0.5, -0.5 + rc - overlap]]]
+    n = len(x)
+    v = np.zeros((n, 2))
+    v[-1, 1] = -v0
+    m = np.r_[np.ones(n - 1), ball_mass]
+    rad = np.r_[np.full(n - 1, 1.005), rc - 0.5]
+    solid = np.r_[np.ones(n - 1, bool), False]
+    return TlsphSystem(x, v, m, np.ones(n), rad, solid, material, dt, Contact(stiffness, rc)), top
+
+
+def _in_range(s):
+    d = s.x[:-1] - s.x[-1]
+    return np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) < s.contact.cutoff)
+
+
+def test_rk4_energy_error_falls_as_dt4_over_an_elastic_impact():
+    """E = kinetic + contact + sum esph is an exact first integral of the RK4 ODE (every solid pair term is
+    antisymmetric, so its power into kinetic energy is what esph loses; the contact forces derive from phi - module
+    docstring, "RK4"), although the system is not Hamiltonian.  So the energy error is RK4's global error, O(dt^4)
+    for smooth rates (classic RK4: Hairer, Norsett & Wanner, 'Solving ODEs I', II.1).  Smooth here: q1 = q2 = 0,
+    elastic (Y = 1e9), the stiffness hourglass form below its clip, and a contact whose pair set never changes
+    (phi ~ gap^2.5 is only C^2: a pair coming into range costs O(dt^2.5) - plate_and_ball shows order ~2.6).
+    Measured: largest error 1.5e-7 / 7.9e-9 of E at dt = 0.01 / 0.005, order 4.2."""
+    def worst(dt):
+        s, top = ball_on_particle(dt)
+        s.setup()
+        e0 = s.total_energy
+        w = 0.0
+        for _ in range(int(round(0.8 / dt))):
+            s.rk4_step()
+            w = max(w, abs(s.total_energy - e0) / e0)
+            assert list(_in_range(s)) == [top]  # the contact pair set is fixed: smooth rates
+        return w, s, e0
+
+    e1, s1, e0 = worst(0.01)
+    e2, _, _ = worst(0.005)
+    assert np.sum(s1.energy) > 0.3 * e0  # a real impact: a good part of the energy is in the plate's esph
+    assert np.all(s1.plastic_strain == 0.0)
+    assert e1 < 1e-6
+    order = np.log2(e1 / e2)
+    assert 3.5 <= order <= 5.5, order
+
+
+@pytest.mark.parametrize("hardening", [0.0, 2.0])
+def test_rk4_uniaxial_strain_follows_the_exact_hypoelastic_plastic_solution(hardening):
+    """A free 30 x 30 block with v_x = rate x (rate = -0.1, compression): until the release from the free edges
+    arrives, the centre is in uniaxial strain, eps = ln(1 + rate t).  Exact (twoview.physics.solid_theory):
+    sigma_xx = M eps until 2G|eps| = Y0, then K eps + (2/3) q sign(eps).  H = 0: q = Y0 (uniaxial_strain_stress).
+    H > 0, from the rates of the module docstring: on proportional loading (s : dev d) / q = (2/3)|d|, so
+    eps_p' = beta (2/3)|d| and q' = H eps_p', i.e. eps_p = (2/3) beta (|eps| - eps_y), q = Y0 + H eps_p, beta =
+    3G / (3G + H).  RK4 integrates the stress rate K tr d, 2G dev d with d = rate / (1 + rate t) to O(dt^4), and
+    the return after each step keeps q = Y exactly.  (That return, with its consistent increment, fixes eps_p from
+    |eps| = q/(2G) + (3/2) eps_p and q = Y0 + H eps_p whatever the rate's hardening factor: beta itself is checked
+    by test_rk4_stress_rate_is_the_limit_of_the_radial_return_and_det_f_is_checked.)  Measured: 4e-10 relative by t = 0.6 (1e-6 at t = 0.7 in a 24 x
+    24 block: SPH's discrete release precursor runs ahead of c_p).  hourglass = 0: the viscous hourglass form
+    (floored at e = 0.05) would act on the roundoff-level hourglass errors of the plastic centre."""
+    mat = Material(density=1.0, youngs=25.0, poisson=0.3, q1=0.0, q2=0.0, hourglass=0.0, heat_capacity=1.0,
+                   yield_stress=0.5, hardening=hardening)
+    rate, nx = -0.1, 30
+    x = lattice(nx, nx)
+    x[:, 1] += 0.5 * nx
+    n = len(x)
+    v = np.zeros((n, 2))
+    v[:, 0] = rate * x[:, 0]
+    s = TlsphSystem(x, v, np.ones(n), np.ones(n), np.full(n, 1.005), np.ones(n, bool), mat, 0.01)
+    s.setup()
+    centre = np.flatnonzero(np.all(np.abs(s.x0) < 1.0, axis=1))
+    assert len(centre) == 4
+    g, k = mat.shear, mat.bulk
+    beta, eps_y = 3.0 * g / (3.0 * g + hardening), mat.yield_stress / (2.0 * g)
+    worst, on_surface = 0.0, 0
+    for step in range(1, 61):
+        s.rk4_step()
+        t = step * s.dt
+        eps = np.log1p(rate * t)
+        ep = (2.0 / 3.0) * beta * (abs(eps) - eps_y) if abs(eps) > eps_y else 0.0
+        q = mat.yield_stress + hardening * ep if ep > 0 else 2.0 * g * abs(eps)
+        sxx = k * eps + (2.0 / 3.0) * q * np.sign(eps)
+        if hardening == 0.0:
+            assert np.isclose(sxx, uniaxial_strain_stress(np.array([t]), rate, mat.youngs, mat.poisson,
+                                                          mat.yield_stress)["sxx"][0], rtol=1e-13, atol=0)
+        st = s.stress
+        worst = max(worst, float(np.max(np.abs(st[centre, 0, 0] - sxx))) / abs(sxx))
+        dev = st - np.trace(st, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+        seq = np.sqrt(1.5 * np.sum(dev * dev, axis=(1, 2)))
+        y = mat.yield_stress + hardening * s.plastic_strain
+        assert np.all(seq <= y * (1.0 + 1e-12))  # nowhere outside the yield surface (the return after the step)
+        if ep > 0:
+            on_surface += 1
+            assert np.allclose(seq[centre], y[centre], rtol=1e-12, atol=0)
+            assert np.allclose(s.plastic_strain[centre], ep, rtol=1e-8, atol=0)
+    assert on_surface > 30  # yield at t = 0.26 (solid_theory.yield_point), so most of the run is plastic
+    assert worst < 1e-8, worst
+
+
+def test_rk4_and_verlet_agree_to_first_order():
+    """LAMMPS's scheme (TlsphSystem.step) is first order: the stress is advanced once per force call with the rate
+    at the END of the step - a right-endpoint rule that keeps sigma half a step ahead of x - and esph by explicit
+    Euler (module docstring; test_energy_conserved_over_an_impact: its energy drift halves with dt).  So RK4 and it
+    differ by O(dt), not O(dt^2): the difference halves when dt halves (measured ratios 1.98 in x, 2.06 in
+    stress), while RK4 converges to itself at fourth order (Richardson ratio (x_dt - x_dt/2) / (x_dt/2 - x_dt/4)
+    ~ 2^4 = 16; measured 15)."""
+    def run(dt, rk4):
+        s, _ = ball_on_particle(dt, material=ELASTIC)
+        s.setup()
+        for _ in range(int(round(0.4 / dt))):
+            s.rk4_step() if rk4 else s.step()
+        return s
+
+    r1, r2, r4 = run(0.01, True), run(0.005, True), run(0.0025, True)
+    v1, v2 = run(0.01, False), run(0.005, False)
+    dx1, dx2 = np.max(np.abs(r1.x - v1.x)), np.max(np.abs(r2.x - v2.x))
+    ds1, ds2 = np.max(np.abs(r1.stress - v1.stress)), np.max(np.abs(r2.stress - v2.stress))
+    assert dx1 < 0.02 * np.max(np.abs(r1.x - r1.x0))  # they agree (1 % of the largest displacement at dt = 0.01)
+    assert 1.7 < dx1 / dx2 < 2.4 and 1.7 < ds1 / ds2 < 2.4, (dx1 / dx2, ds1 / ds2)
+    richardson = np.max(np.abs(r1.x - r2.x)) / np.max(np.abs(r2.x - r4.x))
+    assert 10.0 < richardson < 24.0, richardson
+
+
+def test_rk4_momentum_conserved_over_a_contact():
+    """RK4 combines forces that each sum to zero (antisymmetric pair terms, pairwise contact: Newton's third law),
+    so the total momentum is exact up to roundoff - here with plastic flow and both hourglass forms."""
+    s = plate_and_ball()
+    s.setup()
+    p0 = (s.m[:, None] * s.v).sum(axis=0)
+    worst = 0.0
+    for _ in range(200):
+        s.rk4_step()
+        worst = max(worst, float(np.max(np.abs((s.m[:, None] * s.v).sum(axis=0) - p0))))
+    assert np.any(s.plastic_strain > 1e-3) and np.max(np.abs(s.v[:-1])) > 0.1
+    assert worst < 1e-12 * np.abs(p0).max()
+
+
+def test_rk4_stress_rate_is_the_limit_of_the_radial_return_and_det_f_is_checked():
+    """(1) From a deviator on the yield surface (H = 0), LAMMPS's update over dt gives the plastic increment
+    (q* - Y)/(3G) = dt (s : dev d)/q + O(dt^2) and the stress change dt sigma' + O(dt^2) (module docstring,
+    "RK4"): the differences from stress_rate halve with dt.  (2) det F outside [0.2, 2] in any stage raises
+    SolidStateError and leaves the state at the start of the step.  (3) below: the hardening factor beta."""
+    mat = Material(1.0, 25.0, 0.3, 0.0, 0.0, 0.0, 1.0, yield_stress=0.5, hardening=0.0)
+    rng = np.random.default_rng(5)
+    n = 6
+    sig = np.zeros((n, 3, 3))
+    b = rng.normal(size=(n, 2, 2))
+    sig[:, :2, :2] = 0.5 * (b + np.swapaxes(b, 1, 2))
+    sig[:, 2, 2] = rng.normal(size=n)
+    dev = sig - np.trace(sig, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+    q = np.sqrt(1.5 * np.sum(dev * dev, axis=(1, 2)))
+    sig = sig - dev + dev * (mat.yield_stress / q)[:, None, None]  # on the surface, same mean stress
+    d = np.zeros((n, 3, 3))
+    d[:, :2, :2] = sig[:, :2, :2] - np.trace(sig, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(2)  # loading
+    d[:, :2, :2] += 0.3 * np.eye(2)
+    rate, ep_rate = stress_rate(sig, d, 0.0, mat)
+    assert np.all(ep_rate > 0)
+    errs = []
+    for dt in (1e-3, 5e-4):
+        new, dep = stress_update(sig, d, 0.0, mat, dt)
+        errs.append((np.max(np.abs(dep / dt - ep_rate)), np.max(np.abs((new - sig) / dt - rate))))
+    assert errs[1][0] < 0.6 * errs[0][0] and errs[1][1] < 0.6 * errs[0][1] and errs[0][1] < 1e-2 * np.abs(rate).max()
+
+    # (3) hardening H > 0: the rate satisfies the consistency condition q' = H eps_p' (q' = (3/2) s : s' / q), with
+    # eps_p' = beta (s : dev d) / q, beta = 3G / (3G + H); and LAMMPS's return to Y(eps_p before the increment),
+    # repeated under a fixed d, settles to increments beta dt (s : dev d) / q (the recurrence
+    # deps_n + (H/3G) deps_{n-1} = dt (s : dev d) / q of the module docstring; H/3G = 0.35 < 1: it converges)
+    hard = Material(1.0, 25.0, 0.3, 0.0, 0.0, 0.0, 1.0, yield_stress=0.5, hardening=10.0)
+    beta = 3.0 * hard.shear / (3.0 * hard.shear + hard.hardening)
+    rate_h, ep_rate_h = stress_rate(sig, d, 0.0, hard)
+    dev_rate = rate_h - np.trace(rate_h, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+    dev = sig - np.trace(sig, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+    q_rate = 1.5 * np.sum(dev * dev_rate, axis=(1, 2)) / hard.yield_stress
+    assert np.allclose(q_rate, hard.hardening * ep_rate_h, rtol=1e-12, atol=0)
+    dev_d = d - np.trace(d, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+    assert np.allclose(ep_rate_h, beta * np.sum(dev * dev_d, axis=(1, 2)) / hard.yield_stress, rtol=1e-12, atol=0)
+    dt, cur, ep = 1e-6, sig.copy(), np.zeros(n)
+    for _ in range(60):
+        cur, dep = stress_update(cur, d, ep, hard, dt)
+        ep = ep + dep
+    # the rate at the state reached (s turns towards dev d meanwhile), with the eps_p that LAMMPS returned it to
+    ep_rate_end = stress_rate(cur, d, ep - dep, hard)[1]
+    assert np.allclose(dep / dt, ep_rate_end, rtol=1e-4, atol=0)  # O(dt) and the decay 0.35^60 of the start-up
+    assert not np.allclose(ep_rate_h, ep_rate, rtol=1e-2)  # beta = 0.74 here: the factor matters
+
+    s = plate_and_ball(nx=20, ny=4, v0=20.0, stiffness=20000.0, overlap=0.5)
+    s.setup()
+    with pytest.raises(SolidStateError) as err:
+        for _ in range(100):
+            x_before, steps_before = s.x, s.steps
+            s.rk4_step()
+    assert not (0.2 <= err.value.det_f <= 2.0) and err.value.step == steps_before + 1
+    assert s.x is x_before and s.steps == steps_before

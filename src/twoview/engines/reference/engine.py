@@ -24,7 +24,7 @@ from ...space import wrap
 from ...trajio import write_frame
 from ..base import Engine, RunResult
 from . import checkpoint
-from .solid import solid_reasons, solid_time_loop
+from .solid import solid_reasons, solid_step_cost, solid_time_loop
 from .steppers import STEPPERS, kinetic_energy
 from .system import System
 from .terms import TERMS, SpamStateError, State
@@ -124,6 +124,8 @@ class ReferenceEngine(Engine):
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
         """Seconds per step and per rate evaluation of the scene's integrator, without output."""
         self.check(scene)
+        if any(o.kind == "tlsph" for o in scene.interactions):
+            return solid_step_cost(scene, steps)
         system = System(scene)
         step = STEPPERS[scene.run.integrator]
         factor = _mass_factor(scene)

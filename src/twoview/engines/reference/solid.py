@@ -2,9 +2,11 @@
 
 The state of a solid is more than (x, v): the stress in the unrotated frame, the plastic strain and the
 internal energy of every particle are advanced inside each force call, as LAMMPS's pair smd/tlsph does,
-so the solid runs its own loop with LAMMPS's integrator (fix smd/integrate_tlsph for the solid, fix nve
-for the balls) and writes the common run-directory format: thermo.csv (pe = contact energy + internal
-energy sum esph, as the LAMMPS deck) and traj.dump with ``ep sxx syy szz sxy seq``.
+so the solid runs its own loop: with ``integrator = "verlet"`` LAMMPS's integrator (fix smd/integrate_tlsph
+for the solid, fix nve for the balls, :meth:`TlsphSystem.step`), with ``"rk4"`` classic RK4 on the ODE in the
+full state (x, v, stress, plastic strain, esph; :meth:`TlsphSystem.rk4_step`).  Either writes the common
+run-directory format: thermo.csv (pe = contact energy + internal energy sum esph, as the LAMMPS deck) and
+traj.dump with ``ep sxx syy szz sxy seq``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,8 @@ from ..base import RunResult
 from .tlsph import Contact, Material, SolidStateError, TlsphSystem
 
 SOLID_NOTE = "pe is the contact energy plus the internal energy sum esph (smooth-particle solid)"
+# verlet: LAMMPS's scheme (stress advanced once per force call); rk4: the ODE in the full state
+SOLID_INTEGRATORS = ("verlet", "rk4")
 
 
 def solid_reasons(scene) -> list[str]:
@@ -33,9 +37,8 @@ def solid_reasons(scene) -> list[str]:
         out.append("other interactions beside the solid and its ball: " + ", ".join(others))
     if scene.dimension != 2:
         out.append(f"a {scene.dimension}D solid: the solid is written for 2D (plane strain)")
-    if scene.run.integrator != "verlet":
-        out.append(f"integrator {scene.run.integrator} for the solid: its stress is advanced inside each force "
-                   "call (LAMMPS's smd/tlsph scheme), which only the verlet loop does")
+    if scene.run.integrator not in SOLID_INTEGRATORS:
+        out.append(f"integrator {scene.run.integrator} for the solid; accepted: {', '.join(SOLID_INTEGRATORS)}")
     if any(scene.box.periodic):
         out.append("periodic boundaries for the solid (LAMMPS's smd/tlsph has none; open boundaries only)")
     return out
@@ -72,8 +75,9 @@ def solid_time_loop(scene, stage: Path, progress: bool = True) -> RunResult:
     lo3, hi3, per3 = scene.box.embedded()
     t0 = time.perf_counter()
     status, message, step = "ok", "", 0
-    bar = Progress(f"reference/verlet {scene.name} (solid)", steps, progress)
+    bar = Progress(f"reference/{scene.run.integrator} {scene.name} (solid)", steps, progress)
     system = build_system(scene)
+    advance = system.rk4_step if scene.run.integrator == "rk4" else system.step
 
     def energies():
         return system.kinetic_energy, system.contact_energy + float(np.sum(system.energy))
@@ -94,7 +98,7 @@ def solid_time_loop(scene, stage: Path, progress: bool = True) -> RunResult:
             emit(0, ke, pe)
             e0, scale = ke + pe, energy_scale(ke + pe, ke, pe)
             for step in range(1, steps + 1):
-                system.step()
+                advance()
                 ke, pe = energies()
                 bad = check_energy(step, ke + pe, e0, scale, dt)
                 if bad or not np.all(np.isfinite(system.x)):
@@ -106,10 +110,25 @@ def solid_time_loop(scene, stage: Path, progress: bool = True) -> RunResult:
                 if step % 16 == 0:
                     bar.update(step)
         except SolidStateError as err:
-            status, message = "unstable", f"at step {step}: {err}; try a smaller dt or more viscosity (q1)"
+            status, message = "unstable", f"{err}; try a smaller dt or more viscosity (q1)"  # it names the step
             ke, pe = energies()
             emit(step, ke, pe, force_out=True)
         bar.update(steps if status == "ok" else step)
         bar.done()
     return RunResult(status, message, time.perf_counter() - t0, system.evaluations,
                      extra={"energy_note": SOLID_NOTE})
+
+
+def solid_step_cost(scene, steps: int) -> dict:
+    """Seconds per step and per force evaluation of a solid scene's integrator, without output."""
+    system = build_system(scene)
+    system.setup()
+    advance = system.rk4_step if scene.run.integrator == "rk4" else system.step
+    advance()  # the first step builds what later steps reuse
+    evals0 = system.evaluations
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        advance()
+    wall = time.perf_counter() - t0
+    return {"seconds_per_step": wall / steps,
+            "seconds_per_force_evaluation": wall / max(1, system.evaluations - evals0)}

@@ -134,6 +134,68 @@ setup as at any other call - and so advances the stress state once more
 without the time advancing; calling :meth:`TlsphSystem.setup` again does the
 same.
 
+This scheme is first order in dt: the stress is advanced once per force call
+with the rate at the END of the step (x_{n+1}, v~_{n+1}) - a right-endpoint
+rule that keeps sigma half a step ahead of x - and esph by explicit Euler.
+
+RK4 (not LAMMPS: :meth:`TlsphSystem.rk4_step`)
+---------------------------------------------
+Classic RK4 on the ODE in the full state y = (x, v, sigma, eps_p, esph), sigma
+the unrotated stress (in-plane block and zz):
+
+    x' = v,   v' = f(x, v, sigma, eps_p) / m,   esph' = desph
+
+with the force terms above, v in place of v~, P built from the STATE's sigma
+and the current F, R, B^+ (the stress is not advanced inside the force call),
+the hourglass form chosen by the state's eps_p, contact forces at x; desph is
+the same pair power f . v_ij / 2.  With d = R^T D R from Fdot (with v):
+
+    p' = K tr(d)
+    s' = 2G dev(d)                                  (q < Y or s : dev d <= 0)
+    s' = 2G [dev(d) - beta (3/2) (s : dev d) / q^2 s],
+    eps_p' = beta (s : dev d) / q,   beta = 3G / (3G + H)   (q >= Y, s : dev d > 0)
+
+Derivation (associative von Mises flow): the plastic rate is dev D^p = l n,
+n = s / |s|, l >= 0, with the equivalent plastic strain rate
+eps_p' = sqrt(2/3 D^p : D^p) = sqrt(2/3) l, and s' = 2G (dev d - l n).  The
+consistency condition q' = H eps_p', with q' = sqrt(3/2) n : s', reads
+sqrt(3/2) 2G (n : dev d - l) = H sqrt(2/3) l, so l = (n : dev d) / (1 + H/(3G));
+with |s| = sqrt(2/3) q that is the rate above (H = 0: Prandtl-Reuss, beta = 1,
+q' = 0 on the surface; H > 0: q' = 3G H (s : dev d) / (q (3G + H)) = H eps_p').
+Check against LAMMPS's return: from s on the surface the trial deviator
+s + 2G dt dev d has q* = q + 3G dt (s : dev d) / q + O(dt^2), so the increment
+(q* - Y) / (3G) = dt (s : dev d) / q + O(dt^2), eps_p' with beta = 1 (H = 0).
+With H > 0 LAMMPS returns to Y(eps_p before the increment), so its increments
+obey deps_n + (H/3G) deps_{n-1} = dt (s : dev d) / q: under steady loading
+deps = beta dt (s : dev d) / q, the same rate.
+
+A deviator with q >= (1 - 1e-10) Y counts as on the surface (YIELD_TOL), so a
+state just returned to it is not taken as elastic.  After each full step, where
+q > Y = Y0 + H eps_p - roundoff, the O(dt^5) error, or the step in which a
+particle reaches the surface (the rate jumps there, and the stages see it in
+part) - the deviator is scaled back radially with the consistent plastic
+increment deps = (q - Y) / (3G + H), s <- (Y + H deps) / q s (so that q equals
+the new Y0 + H eps_p; H = 0: LAMMPS's (q - Y) / (3G)); the mean stress is left
+alone.  So the stress cannot drift off the yield surface.
+
+Energy.  Every solid pair term is antisymmetric (f_ji = -f_ij), so the pair's
+power into the two particles' kinetic energy, f_ij . (v_i - v_j), is exactly
+what it takes from their esph; the contact forces derive from phi.  Hence
+E = kinetic + contact + sum esph is an exact first integral of this ODE,
+viscous and hourglass work included (the system is not Hamiltonian: esph books
+the work).  RK4's error in E is then its global error, O(dt^4), where the
+rates are smooth (conservative and smooth for sure with q1 = q2 = 0 and
+elastic pairs): not across a contact onset (phi ~ gap^2.5 is only C^2, and
+each pair that comes into range gives a local error O(dt^2.5) - a ball hitting
+the plate shows an order near 2.6), the velocity clip of the viscosity, the
+clip of the stiffness hourglass form, the switches of its viscous form, or a
+yield onset.  Against LAMMPS's first-order scheme RK4 agrees to O(dt).
+
+Each stage checks det F (and partners) as the Verlet path does; a
+:class:`SolidStateError` in any stage leaves the state at the start of the
+step.  Four rate evaluations a step: the rates at the new state are the next
+step's first stage.
+
 Roundoff-level differences with LAMMPS come from the order of the sums over a
 particle's partners (LAMMPS follows its neighbour-list order; here the partners
 are sorted by index and summed one after the other with np.bincount), from
@@ -151,12 +213,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["Material", "Contact", "SolidStateError", "TlsphSystem", "spiky_kernel_2d", "stress_update"]
+__all__ = ["Material", "Contact", "SolidStateError", "TlsphSystem", "spiky_kernel_2d", "stress_update", "stress_rate"]
 
 DETF_MIN = 0.2
 DETF_MAX = 2.0
 PINV_TOL = 1.0e-16
 HOURGLASS_PLASTIC_SWITCH = 1.0e-3
+# RK4 (continuum rate): a deviator with q >= (1 - YIELD_TOL) Y counts as on the yield surface, so that a state just
+# returned to it (q = Y up to roundoff) is not taken as elastic
+YIELD_TOL = 1.0e-10
 
 
 @dataclass(frozen=True)
@@ -303,6 +368,85 @@ def stress_update(sigma, d, plastic_strain, material, dt):
     return out, dep
 
 
+def _stress_rate(sig, sig_zz, d, d_zz, plastic_strain, material):
+    """The continuum hypoelastic-plastic rate of the unrotated stress (in-plane block ``sig`` (N, 4) and
+    ``sig_zz``) at the rate of deformation (``d`` (N, 4), ``d_zz``): p' = K tr d; s' = 2G dev d where elastic;
+    on the yield surface and loading, s' = 2G (dev d - beta (3/2) (s : dev d) / q^2 s) and
+    eps_p' = beta (s : dev d) / q with beta = 3G / (3G + H) (derivation: the module docstring, "RK4").
+    Returns (sig' (N, 4), sig_zz' (N,), eps_p' (N,))."""
+    mat = material
+    g = mat.shear
+    p = (sig[:, 0] + sig[:, 3] + sig_zz) / 3.0
+    d_iso = d[:, 0] + d[:, 3] + d_zz
+    d3 = d_iso / 3.0
+    e_xx, e_xy, e_yx, e_yy, e_zz = d[:, 0] - d3, d[:, 1], d[:, 2], d[:, 3] - d3, d_zz - d3
+    s_xx, s_xy, s_yx, s_yy, s_zz = sig[:, 0] - p, sig[:, 1], sig[:, 2], sig[:, 3] - p, sig_zz - p
+    q = np.sqrt(1.5 * (s_xx * s_xx + s_xy * s_xy + s_yx * s_yx + s_yy * s_yy + s_zz * s_zz))
+    sd = s_xx * e_xx + s_xy * e_xy + s_yx * e_yx + s_yy * e_yy + s_zz * e_zz
+    yld = mat.yield_stress + mat.hardening * plastic_strain
+    plastic = (q >= (1.0 - YIELD_TOL) * yld) & (sd > 0.0) & (q > 0.0)
+    beta = 3.0 * g / (3.0 * g + mat.hardening)
+    qs = np.where(plastic, q, 1.0)
+    c = np.where(plastic, 1.5 * beta * sd / (qs * qs), 0.0)
+    twog = 2.0 * g
+    pr = mat.bulk * d_iso
+    rate = np.column_stack([pr + twog * (e_xx - c * s_xx), twog * (e_xy - c * s_xy), twog * (e_yx - c * s_yx),
+                            pr + twog * (e_yy - c * s_yy)])
+    return rate, pr + twog * (e_zz - c * s_zz), np.where(plastic, beta * sd / qs, 0.0)
+
+
+def stress_rate(sigma, d, plastic_strain, material):
+    """The continuum rate (what RK4 integrates) for (N, 3, 3) unrotated stresses ``sigma`` and rates of
+    deformation ``d`` in plane strain (xz, yz taken as zero).  Returns (sigma' (N, 3, 3), eps_p' (N,))."""
+    sigma = np.asarray(sigma, dtype=float)
+    d = np.asarray(d, dtype=float)
+    n = sigma.shape[0]
+    ep = np.broadcast_to(np.asarray(plastic_strain, dtype=float), (n,))
+    rate, rate_zz, dep = _stress_rate(sigma[:, :2, :2].reshape(n, 4), sigma[:, 2, 2], d[:, :2, :2].reshape(n, 4),
+                                      d[:, 2, 2], ep, material)
+    out = np.zeros((n, 3, 3))
+    out[:, :2, :2] = rate.reshape(n, 2, 2)
+    out[:, 2, 2] = rate_zz
+    return out, dep
+
+
+def _return_to_yield(sig, sig_zz, plastic_strain, material):
+    """After a full RK4 step: where q = sqrt(3/2)|s| > Y = Y0 + H eps_p, scale the deviator back radially and
+    add the consistent plastic strain, deps = (q - Y) / (3G + H), s <- (Y + H deps) / q s (then q = Y0 + H
+    (eps_p + deps) exactly; H = 0: LAMMPS's (q - Y)/(3G)); the mean stress is left alone.  Returns
+    (sig, sig_zz, eps_p)."""
+    mat = material
+    p = (sig[:, 0] + sig[:, 3] + sig_zz) / 3.0
+    s_xx, s_xy, s_yx, s_yy, s_zz = sig[:, 0] - p, sig[:, 1], sig[:, 2], sig[:, 3] - p, sig_zz - p
+    q = np.sqrt(1.5 * (s_xx * s_xx + s_xy * s_xy + s_yx * s_yx + s_yy * s_yy + s_zz * s_zz))
+    yld = mat.yield_stress + mat.hardening * plastic_strain
+    over = q > yld
+    if not np.any(over):
+        return sig, sig_zz, plastic_strain
+    dep = np.where(over, (q - yld) / (3.0 * mat.shear + mat.hardening), 0.0)
+    scale = np.where(over, (yld + mat.hardening * dep) / np.where(over, q, 1.0), 1.0)
+    new = np.column_stack([p + scale * s_xx, scale * s_xy, scale * s_yx, p + scale * s_yy])
+    return np.where(over[:, None], new, sig), np.where(over, p + scale * s_zz, sig_zz), plastic_strain + dep
+
+
+def _axpy(y, a, dy):
+    """The state tuple y + a dy."""
+    return tuple(u + a * w for u, w in zip(y, dy))
+
+
+@dataclass
+class _Rates:
+    """What one RK4 evaluation gives: ``dy`` the rates of the state tuple (x, v, sig, sig_zz, eps_p, esph) and
+    the by-products that :class:`TlsphSystem` reports (forces, desph, rotated stress, det F, contact energy)."""
+
+    dy: tuple
+    f: np.ndarray
+    desph: np.ndarray
+    stress: np.ndarray
+    det_f: np.ndarray
+    contact_energy: float
+
+
 def _poldec(f):
     """Polar decomposition F = R U of plane-strain deformation gradients (in-plane block f (N, 4), F_zz = 1) as
     LAMMPS's PolDec does it; returns the in-plane blocks of R and R U and their zz components.
@@ -353,7 +497,8 @@ class TlsphSystem:
     extrapolated velocities), ``x0`` (the reference positions), the partner arrays ``pi``, ``pj`` (i's partners
     j, sorted by i then j) with their float-rounded ``wf``, ``wfd``; :meth:`evaluate` (one force call without
     integration) and :meth:`deformation_gradient` for tests.  After a :class:`SolidStateError` the state is
-    that of the middle of the failed step: do not step on.
+    that of the middle of the failed step: do not step on.  :meth:`step` is LAMMPS's timestep, :meth:`rk4_step`
+    classic RK4 on the ODE in the full state (the module docstring, "RK4"; it leaves ``vest`` = ``v``).
     """
 
     def __init__(self, positions, velocities, masses, volumes, radii, solid, material, dt, contact=None):
@@ -388,6 +533,7 @@ class TlsphSystem:
         self.steps = 0
         self.evaluations = 0
         self._partners_built = False
+        self._rk4_k1 = None  # (state tuple, _Rates there): the rates of the last rk4_step's new state
         self._solid_idx = np.flatnonzero(self.solid)
         self._ball_idx = np.flatnonzero(~self.solid)
 
@@ -460,19 +606,22 @@ class TlsphSystem:
 
     # ------------------------------------------------------------------ forces
     def _contact_forces(self):
-        self.contact_energy = 0.0
+        self.contact_energy = self._contact_into(self.x, self.f)
+
+    def _contact_into(self, x, f) -> float:
+        """Adds the contact forces at positions ``x`` to ``f`` (in place); returns the contact energy."""
         c = self.contact
         if c is None or self._ball_idx.size == 0 or self._solid_idx.size == 0:
-            return
+            return 0.0
         a = c.stiffness / 2.5
         rc = c.cutoff
         sol = self._solid_idx
-        xs = self.x[sol]
+        xs = x[sol]
         energy = 0.0
         chunk = max(1, 2_000_000 // max(1, sol.size))
         for k0 in range(0, self._ball_idx.size, chunk):
             balls = self._ball_idx[k0:k0 + chunk]
-            d = xs[None, :, :] - self.x[balls][:, None, :]  # solid minus ball
+            d = xs[None, :, :] - x[balls][:, None, :]  # solid minus ball
             rsq = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]
             bi, si = np.nonzero(rsq < rc * rc)
             if bi.size == 0:
@@ -486,16 +635,19 @@ class TlsphSystem:
             s_glob = sol[si]
             b_glob = balls[bi]
             for ax in range(2):
-                self.f[:, ax] += np.bincount(s_glob, fv[:, ax], n) - np.bincount(b_glob, fv[:, ax], n)
+                f[:, ax] += np.bincount(s_glob, fv[:, ax], n) - np.bincount(b_glob, fv[:, ax], n)
             energy += float(np.sum(a * gap ** 2.5))
-        self.contact_energy = energy
+        return energy
 
-    def _kinematics(self):
-        """PreCompute: per-pair separations and, per particle, F (= R U), R, F^-1, det F and d = R^T D R."""
+    def _kinematics(self, x=None, v=None):
+        """PreCompute: per-pair separations and, per particle, F (= R U), R, F^-1, det F and d = R^T D R, from the
+        positions ``x`` and velocities ``v`` (by default the current x and the extrapolated velocities vest)."""
         n = self.n
         pi, pj = self.pi, self.pj
-        xx, xy = self.x[:, 0].copy(), self.x[:, 1].copy()
-        vx, vy = self.vest[:, 0].copy(), self.vest[:, 1].copy()
+        x = self.x if x is None else x
+        v = self.vest if v is None else v
+        xx, xy = x[:, 0].copy(), x[:, 1].copy()
+        vx, vy = v[:, 0].copy(), v[:, 1].copy()
         dxx = xx.take(pj) - xx.take(pi)
         dxy = xy.take(pj) - xy.take(pi)
         dvx = vx.take(pj) - vx.take(pi)
@@ -552,42 +704,60 @@ class TlsphSystem:
         self._contact_forces()
         self.evaluations += 1
 
-    def _solid_forces(self):
-        """Pair style smd/tlsph after its first call: PreCompute, AssembleStress, ComputeForces."""
-        mat = self.material
-        n, dt = self.n, self.dt
-        pi, pj = self.pi, self.pj
-        sol = self.solid
-        step = self.steps + 1
-        bad = sol & (self.npartner == 0)
+    def _check_partners(self, step):
+        bad = self.solid & (self.npartner == 0)
         if np.any(bad):
             ids = np.flatnonzero(bad) + 1
             raise SolidStateError(f"solid particle(s) {_ids(ids)} without partners (step {step}); LAMMPS would "
                                   f"delete them", int(ids[0]), 1.0, step)
 
-        # --- PreCompute: F, Fdot, polar decomposition, d in the unrotated frame
-        kin = self._kinematics()
-        dxx, dxy, dvx, dvy = kin["dxx"], kin["dxy"], kin["dvx"], kin["dvy"]
-        fincr, rot, rzz, inv, detf, dmat = kin["fincr"], kin["rot"], kin["rzz"], kin["inv"], kin["detf"], kin["d"]
-        gx, gy, x0x, x0y = self._gx, self._gy, self._dx0x, self._dx0y
-        kinv = self.kinv
-        out = sol & ~((detf >= DETF_MIN) & (detf <= DETF_MAX))
+    def _check_det_f(self, detf, step):
+        out = self.solid & ~((detf >= DETF_MIN) & (detf <= DETF_MAX))
         if np.any(out):
             ids = np.flatnonzero(out)
             k = int(ids[0])
             raise SolidStateError(
                 f"solid particle {k + 1}: det F = {float(detf[k])!r} outside [{DETF_MIN}, {DETF_MAX}] at step {step}"
                 f" (LAMMPS would delete it and go on; all out of range: {_ids(ids + 1)})", k + 1, float(detf[k]), step)
+
+    def _solid_forces(self):
+        """Pair style smd/tlsph after its first call: PreCompute, AssembleStress, ComputeForces."""
+        mat = self.material
+        dt = self.dt
+        sol = self.solid
+        step = self.steps + 1
+        self._check_partners(step)
+
+        # --- PreCompute: F, Fdot, polar decomposition, d in the unrotated frame
+        kin = self._kinematics()
+        detf = kin["detf"]
+        self._check_det_f(detf, step)
         self.det_f = np.where(sol, detf, 1.0)
 
         # --- AssembleStress: linear EOS + linear plastic strength, in the unrotated frame
-        new, new_zz, dep = _stress_update(self._sig, self._sig_zz, dmat, 0.0, self.plastic_strain, mat, dt)
+        new, new_zz, dep = _stress_update(self._sig, self._sig_zz, kin["d"], 0.0, self.plastic_strain, mat, dt)
         keep = sol.astype(float)
         self._sig = new * keep[:, None]
         self._sig_zz = new_zz * keep
         self.plastic_strain = self.plastic_strain + dep * keep
-        t2 = _mm(_mm(rot, self._sig), _tr(rot))
-        tzz = rzz * self._sig_zz * rzz
+        self.stress, acc = self._pair_forces(kin, self._sig, self._sig_zz, self.plastic_strain)
+        self.f += acc[:, 0:2]
+        self.desph += acc[:, 2]
+
+    def _pair_forces(self, kin, sig, sig_zz, ep):
+        """ComputeForces from the kinematics ``kin`` of :meth:`_kinematics`, the unrotated stress (``sig`` (N, 4),
+        ``sig_zz``) and the plastic strain ``ep`` (the hourglass form's switch).  Returns (the rotated Cauchy
+        stress (N, 3, 3), the per-particle sums (N, 3) of the pair forces fx, fy and the power de)."""
+        mat = self.material
+        n = self.n
+        pi, pj = self.pi, self.pj
+        keep = self.solid.astype(float)
+        dxx, dxy, dvx, dvy = kin["dxx"], kin["dxy"], kin["dvx"], kin["dvy"]
+        fincr, rot, rzz, inv, detf = kin["fincr"], kin["rot"], kin["rzz"], kin["inv"], kin["detf"]
+        gx, gy, x0x, x0y = self._gx, self._gy, self._dx0x, self._dx0y
+        kinv = self.kinv
+        t2 = _mm(_mm(rot, sig), _tr(rot))
+        tzz = rzz * sig_zz * rzz
         t2 *= keep[:, None]
         stress = np.zeros((n, 3, 3))
         stress[:, 0, 0] = t2[:, 0]
@@ -595,7 +765,6 @@ class TlsphSystem:
         stress[:, 1, 0] = t2[:, 2]
         stress[:, 1, 1] = t2[:, 3]
         stress[:, 2, 2] = tzz * keep
-        self.stress = stress
         pk1 = _mm(_mm(detf[:, None] * t2, _tr(inv)), kinv)
         pk1 *= keep[:, None]
 
@@ -624,7 +793,6 @@ class TlsphSystem:
         gamx = (fm[:, 0] * x0x + fm[:, 1] * x0y) - dxx
         gamy = (fm[:, 2] * x0x + fm[:, 3] * x0y) - dxy
         gdx = gamx * dxx + gamy * dxy
-        ep = self.plastic_strain
         viscous = np.maximum(ep.take(pi), ep.take(pj)) > HOURGLASS_PLASTIC_SWITCH
         # stiffness form (elastic pairs)
         glim = 0.1 * r
@@ -649,8 +817,7 @@ class TlsphSystem:
         fy += hy
         de = 0.5 * (fx * dvx + fy * dvy)
         acc = _owner_sum(pi, [fx, fy, de], n)
-        self.f += acc[:, 0:2]
-        self.desph += acc[:, 2]
+        return stress, acc
 
     # --------------------------------------------------------------- stepping
     def _kinetic(self):
@@ -668,6 +835,66 @@ class TlsphSystem:
         self.evaluate()
         self.v = self.v + dtfm[:, None] * self.f
         self.energy = self.energy + np.where(self.solid, self.dt * self.desph, 0.0)
+        self.steps += 1
+        self.kinetic_energy = self._kinetic()
+
+    # ------------------------------------------------------------ RK4 (ODE)
+    def _state(self):
+        return (self.x, self.v, self._sig, self._sig_zz, self.plastic_strain, self.energy)
+
+    def _rates(self, y, step) -> _Rates:
+        """dy/dt at the state y = (x, v, sig, sig_zz, eps_p, esph): the Verlet path's forces with v in place of
+        v~ and the state's stress (not advanced), the continuum stress rate, and the pair power as desph."""
+        x, v, sig, sig_zz, ep, _ = y
+        n = self.n
+        f = np.zeros((n, 2))
+        desph = np.zeros(n)
+        sig_rate, zz_rate, ep_rate = np.zeros((n, 4)), np.zeros(n), np.zeros(n)
+        stress, det_f = np.zeros((n, 3, 3)), np.ones(n)
+        if self._solid_idx.size:
+            self._check_partners(step)
+            kin = self._kinematics(x, v)
+            self._check_det_f(kin["detf"], step)
+            det_f = np.where(self.solid, kin["detf"], 1.0)
+            stress, acc = self._pair_forces(kin, sig, sig_zz, ep)
+            keep = self.solid.astype(float)
+            f += acc[:, 0:2]
+            desph = acc[:, 2] * keep
+            rate, rate_zz, dep = _stress_rate(sig, sig_zz, kin["d"], 0.0, ep, self.material)
+            sig_rate, zz_rate, ep_rate = rate * keep[:, None], rate_zz * keep, dep * keep
+        ce = self._contact_into(x, f)
+        self.evaluations += 1
+        return _Rates((v, f / self.m[:, None], sig_rate, zz_rate, ep_rate, desph), f, desph, stress, det_f, ce)
+
+    def rk4_step(self) -> None:
+        """One classic RK4 step of the ODE in the full state (see the module docstring, "RK4"), followed by the
+        return of any deviator outside the yield surface.  Four rate evaluations a step: the rates at the new
+        state are kept as the next step's first stage (and give ``f``, ``desph``, ``stress``, ``det_f`` and
+        ``contact_energy``).  A :class:`SolidStateError` in any stage leaves the state at the start of the step."""
+        if not self._partners_built:
+            self.setup()
+        step = self.steps + 1
+        dt = self.dt
+        y = self._state()
+        cached = self._rk4_k1
+        if cached is not None and all(a is b for a, b in zip(cached[0], y)):
+            k1 = cached[1]
+        else:
+            k1 = self._rates(y, step)
+        k2 = self._rates(_axpy(y, 0.5 * dt, k1.dy), step)
+        k3 = self._rates(_axpy(y, 0.5 * dt, k2.dy), step)
+        k4 = self._rates(_axpy(y, dt, k3.dy), step)
+        sixth = dt / 6.0
+        x, v, sig, sig_zz, ep, e = (u + sixth * (a + 2.0 * (b + c) + d)
+                                    for u, a, b, c, d in zip(y, k1.dy, k2.dy, k3.dy, k4.dy))
+        sig, sig_zz, ep = _return_to_yield(sig, sig_zz, ep, self.material)
+        new = (x, v, sig, sig_zz, ep, e)
+        r = self._rates(new, step)
+        self.x, self.v, self._sig, self._sig_zz, self.plastic_strain, self.energy = new
+        self.vest = self.v
+        self.f, self.desph, self.stress, self.det_f = r.f, r.desph, r.stress, r.det_f
+        self.contact_energy = r.contact_energy
+        self._rk4_k1 = (new, r)
         self.steps += 1
         self.kinetic_energy = self._kinetic()
 

@@ -102,7 +102,14 @@ def time_key(t: float) -> str:
 
 def nearest_steps(run_dir, times, dt: float) -> list[int]:
     """The dump's steps whose times (step dt) lie nearest the requested times, in the order asked."""
-    steps = np.unique(frame_steps(_dump(run_dir)))
+    # the frames iter_frames yields: each step beyond the last read (a dump restarted from an earlier step
+    # repeats steps, which the reader skips)
+    seen, kept = -np.inf, []
+    for st in frame_steps(_dump(run_dir)):
+        if st > seen:
+            kept.append(st)
+            seen = st
+    steps = np.asarray(kept, np.int64)
     if steps.size == 0:
         raise ReadError(f"{_dump(run_dir)} holds no frame")
     return [int(steps[np.argmin(np.abs(steps * dt - float(t)))]) for t in times]
@@ -266,6 +273,8 @@ def compare_histories(a, b) -> dict:
     a = ball_history(a) if isinstance(a, (str, Path)) else a
     b = ball_history(b) if isinstance(b, (str, Path)) else b
     ta, tb = np.asarray(a["time"], float), np.asarray(b["time"], float)
+    if ta.size == 0 or tb.size == 0:
+        raise ValueError("the two histories have no common time")
     tscale = max(1.0, float(np.abs(ta).max(initial=0.0)))
     same = ta.shape == tb.shape and np.allclose(ta, tb, rtol=1e-12, atol=1e-12 * tscale)
     if same:

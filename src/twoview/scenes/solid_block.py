@@ -109,8 +109,8 @@ def block_observables(scene, run_dir) -> dict:
     if p["case"] in ("p-wave", "s-wave"):
         comp = "x" if p["case"] == "p-wave" else "y"
         fit = wave_front(run_dir, comp, band=BAND, c_p=cp, meta=meta_of(scene))
-        return {"wave_speed": fit["c"], "wave_speed_stderr": fit["c_err"],
-                "wave_speed_exact": cp if comp == "x" else cs}
+        out = {"wave_speed": fit["c"], "wave_speed_stderr": fit["c_err"], "wave_speed_exact": cp if comp == "x" else cs}
+        return {k: (float(v) if math.isfinite(v) else None) for k, v in out.items()}  # no fit (too short a run): null
     h = uniaxial_history(run_dir, region=REGION, meta=meta_of(scene))
     t, sxx, seq, ep = (np.asarray(h[k]) for k in ("time", "sxx", "seq", "ep"))
     eps = np.log1p(p["rate"] * t)
@@ -128,8 +128,9 @@ def block_observables(scene, run_dir) -> dict:
         k = int(np.argmax(plastic))  # the first frame on the yield surface
         at = uniaxial_strain_stress(np.array([t[k]]), p["rate"], p["youngs"], p["poisson"], p["yield_stress"])
         out["yield_sxx"] = float(sxx[k])
-        out["yield_sxx_error"] = float((sxx[k] - at["sxx"][0]) / abs(at["sxx"][0]))
-    return {k: (v if math.isfinite(v) else None) for k, v in out.items()}
+        exact_k = float(at["sxx"][0])
+        out["yield_sxx_error"] = float((sxx[k] - exact_k) / abs(exact_k)) if exact_k else None
+    return {k: (v if v is not None and math.isfinite(v) else None) for k, v in out.items()}
 
 
 BUILDER = SolidBlockBuilder()

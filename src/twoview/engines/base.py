@@ -77,3 +77,21 @@ class Engine:
     def seconds_per_step(self, scene: Scene, folder: Path, steps: int, ranks: int = 1) -> float:
         """Cost of one step without output, for the scaling study."""
         raise NotImplementedError
+
+
+def solid_problems(scene) -> list[str]:
+    """What neither engine's smooth-particle solid takes (each engine adds its own integrators): one solid body
+    and its balls, nothing else, 2D (plane strain), open boundaries (LAMMPS's pair smd/tlsph takes no minimum
+    image of its current separations, so the reference engine, which follows it, has none either)."""
+    out = []
+    if sum(o.kind == "tlsph" for o in scene.interactions) > 1:
+        out.append("more than one solid body")
+    others = sorted({k for k in scene.kinds() if k not in ("tlsph", "ball_contact")})
+    if others:
+        out.append("other interactions beside the solid and its ball: " + ", ".join(others))
+    if scene.dimension != 2:
+        out.append(f"a {scene.dimension}D solid: the solid is written for 2D (plane strain)")
+    if any(scene.box.periodic):
+        out.append("periodic boundaries: pair smd/tlsph does not take the minimum image of its current "
+                   "separations (use open boundaries)")
+    return out

@@ -119,3 +119,15 @@ def thermo_print_text(pe_offset: float = 0.0) -> str:
     # bit would depend on where runs and restarts split the run).
     pe = f"c_twv_pe+{float(pe_offset)!r}" if pe_offset else "c_twv_pe"
     return f'"$(step),$(step*dt:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)"'
+
+
+HALT_EVERY = 1  # steps between the in-run energy checks (fix halt; thermo.csv evaluates the same computes)
+
+
+def energy_watch_commands(e0: float, scale: float, bound: float) -> list[str]:
+    """The energy watch of a deck that runs as one run command: fix halt stops the run where |E - E0| exceeds
+    ``bound`` times the energy scale (also under mpiexec and bare lmp).  Written as "within the bound" so that a
+    non-finite energy, for which every comparison is false, stops it too.  Needs computes twv_ke and twv_pe."""
+    return [f"variable twv_within equal abs(c_twv_ke+c_twv_pe-{num(e0)})/{num(scale)}<={num(bound)}",
+            f"fix twv_halt all halt {HALT_EVERY} v_twv_within == 0 error soft message yes"
+            "   # stop where |E - E0| exceeds the bound of the energy scale"]

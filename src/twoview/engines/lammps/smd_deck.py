@@ -34,9 +34,9 @@ from ... import __version__
 from ...monitor import ENERGY_JUMP_BOUND, energy_scale
 from ...physics.solid_contact import contact_energy, contact_lepton
 from ...safe_text import check_title
-from .commands import Deck, embedded_state, num, output_commands
+from ..base import solid_problems
+from .commands import Deck, embedded_state, energy_watch_commands, num, output_commands
 
-HALT_EVERY = 1
 SOLID_COLUMNS = "ep sxx syy szz sxy seq"
 DUMP = ("id type x y z vx vy vz c_twv_ep c_twv_stress[1] c_twv_stress[2] c_twv_stress[3] c_twv_stress[4] "
         "c_twv_stress[7]")
@@ -46,21 +46,10 @@ NAMES = ("colname c_twv_ep ep colname c_twv_stress[1] sxx colname c_twv_stress[2
 
 def solid_reasons(scene) -> list[str]:
     """What of a solid scene this deck cannot write (the capability check of twoview.engines.lammps)."""
-    out = []
-    solids = [o for o in scene.interactions if o.kind == "tlsph"]
-    if len(solids) > 1:
-        out.append("more than one solid body")
-    others = sorted({k for k in scene.kinds() if k not in ("tlsph", "ball_contact")})
-    if others:
-        out.append("other interactions beside the solid and its ball: " + ", ".join(others))
-    if scene.dimension != 2:
-        out.append(f"a {scene.dimension}D solid: the solid decks are written for 2D (plane strain)")
+    out = solid_problems(scene)
     if scene.run.integrator != "verlet":
         out.append(f"integrator {scene.run.integrator}: LAMMPS integrates the solid with fix smd/integrate_tlsph "
                    "(use verlet)")
-    if any(scene.box.periodic):
-        out.append("periodic boundaries: pair smd/tlsph does not take the minimum image of its current "
-                   "separations (use open boundaries)")
     return out
 
 
@@ -148,11 +137,7 @@ def write_smd_deck(scene) -> Deck:
         "compute twv_pe all reduce sum v_twv_u   # contact energy + internal energy sum esph",
         "compute twv_ep all smd/plastic/strain",
         "compute twv_stress all smd/tlsph/stress",
-        # one run command: the energy is watched inside it (written as "within the bound" so that a non-finite
-        # energy, for which every comparison is false, stops the run too)
-        f"variable twv_within equal abs(c_twv_ke+c_twv_pe-{num(e0)})/{num(scale)}<={num(ENERGY_JUMP_BOUND)}",
-        f"fix twv_halt all halt {HALT_EVERY} v_twv_within == 0 error soft message yes"
-        "   # stop where |E - E0| exceeds the bound of the energy scale",
+        *energy_watch_commands(e0, scale, ENERGY_JUMP_BOUND),  # one run command
     ]
     setup += output_commands(t_every, d_every, steps, DUMP, NAMES.strip())
     return Deck(setup=setup, steps=steps, data=smd_data_file(scene), dt=scene.run.dt, thermo_every=t_every,

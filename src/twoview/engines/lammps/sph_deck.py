@@ -37,10 +37,7 @@ import numpy as np
 from ... import __version__
 from ...monitor import ENERGY_JUMP_BOUND, energy_scale
 from ...safe_text import check_title
-from .commands import Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands
-
-HALT_EVERY = 1  # steps between the in-run energy checks (fix halt; thermo.csv evaluates the same computes)
-
+from .commands import Deck, atom_modify, embedded_state, energy_watch_commands, neighbor_skin, num, output_commands
 
 def dump_columns(summation: bool) -> tuple[str, str]:
     """(dump columns, dump_modify colname text): rho and e (per unit mass) after the positions and velocities."""
@@ -139,11 +136,7 @@ def write_sph_deck(scene) -> Deck:
     setup += [
         "# fix sph sets its velocity estimate only on owned atoms at a run's start: run 0 fills the ghosts too.",
         "run 0 post no",
-        # The run is one run command: the energy is watched inside it (also under mpiexec and bare lmp).
-        # (written as "within the bound" so that a non-finite energy, for which every comparison is false, stops)
-        f"variable twv_within equal abs(c_twv_ke+c_twv_pe-{num(e0)})/{num(scale)}<={num(ENERGY_JUMP_BOUND)}",
-        f"fix twv_halt all halt {HALT_EVERY} v_twv_within == 0 error soft message yes"
-        "   # stop where |E - E0| exceeds the bound of the energy scale",
+        *energy_watch_commands(e0, scale, ENERGY_JUMP_BOUND),  # the run is one run command
     ]
     setup += output_commands(t_every, d_every, steps, columns, names.strip())
     return Deck(setup=setup, steps=steps, data=sph_data_file(scene), dt=scene.run.dt, thermo_every=t_every,

@@ -19,7 +19,7 @@ import numpy as np
 from ...monitor import Progress, check_energy, energy_scale
 from ...rundir import format_thermo_row
 from ...trajio import write_frame
-from ..base import RunResult
+from ..base import RunResult, solid_problems
 from .tlsph import Contact, Material, SolidStateError, TlsphSystem
 
 SOLID_NOTE = "pe is the contact energy plus the internal energy sum esph (smooth-particle solid)"
@@ -29,18 +29,9 @@ SOLID_INTEGRATORS = ("verlet", "rk4")
 
 def solid_reasons(scene) -> list[str]:
     """What of a solid scene the reference engine cannot run."""
-    out = []
-    if sum(o.kind == "tlsph" for o in scene.interactions) > 1:
-        out.append("more than one solid body")
-    others = sorted({k for k in scene.kinds() if k not in ("tlsph", "ball_contact")})
-    if others:
-        out.append("other interactions beside the solid and its ball: " + ", ".join(others))
-    if scene.dimension != 2:
-        out.append(f"a {scene.dimension}D solid: the solid is written for 2D (plane strain)")
+    out = solid_problems(scene)
     if scene.run.integrator not in SOLID_INTEGRATORS:
         out.append(f"integrator {scene.run.integrator} for the solid; accepted: {', '.join(SOLID_INTEGRATORS)}")
-    if any(scene.box.periodic):
-        out.append("periodic boundaries for the solid (LAMMPS's smd/tlsph has none; open boundaries only)")
     return out
 
 

@@ -129,6 +129,8 @@ def build_parser() -> Parser:
                        "`lmp -in in.lmp` (or `mpiexec -np N lmp -in in.lmp`) in DIR and writes thermo.csv and "
                        "traj.dump; `twoview collect DIR` then adds summary.json.")
     _scene_options(p)
+    p.add_argument("--threads", type=_positive_int, metavar="N",
+                   help="OpenMP threads per MPI rank, written into in.lmp (package omp N, suffix omp)")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="new directory to write")
 
     p = sub.add_parser("run", help="run a scene on one engine", description="Run a scene and write a run directory "
@@ -139,7 +141,12 @@ def build_parser() -> Parser:
     p.add_argument("--np", type=_positive_int, default=1, metavar="N",
                    help="MPI ranks for the lammps engine (runs `mpiexec -np N lmp -in in.lmp`); at most the "
                         "number of cores unless --oversubscribe")
-    p.add_argument("--oversubscribe", action="store_true", help="allow --np above the number of cores")
+    p.add_argument("--threads", type=_positive_int, metavar="N",
+                   help="OpenMP threads per MPI rank for the lammps engine (LAMMPS's OPENMP package; the same as "
+                        "--set lammps.threads=N); --np times --threads at most the number of cores unless "
+                        "--oversubscribe")
+    p.add_argument("--oversubscribe", action="store_true", help="allow --np (times --threads) above the number of "
+                   "cores")
     p.add_argument("--checkpoint-every", type=_positive_int, metavar="N", default=0,
                    help="write a checkpoint every N steps (reference engine); a run stopped by Ctrl-C, SIGTERM or "
                         "SIGKILL then continues with `twoview resume DIR`, to the same result bit for bit")
@@ -197,11 +204,14 @@ def build_parser() -> Parser:
 
     q = ssub.add_parser("scaling", help="cost per step against N (both engines) and MPI ranks (LAMMPS)",
                         description="Seconds per step without output against N for the reference engine and for "
-                        "LAMMPS on 1 and 2 MPI ranks, with the fitted exponent of cost ~ N^p: study.json, scaling.png.")
+                        "LAMMPS on 1 and 2 MPI ranks and on 2 OpenMP threads of one rank, with the fitted exponent "
+                        "of cost ~ N^p: study.json, scaling.png.")
     _scene_options(q, run_controls=False)
     q.add_argument("--n", type=_int_list, required=True, metavar="LIST", help="particle numbers, e.g. 1024,4096,16384,65536")
     q.add_argument("--steps", type=_positive_int, default=50, help="timed steps per measurement (default 50)")
     q.add_argument("--ranks", type=_int_list, default=[1, 2], metavar="LIST", help="MPI ranks for LAMMPS (default 1,2)")
+    q.add_argument("--threads", type=_int_list, default=[2], metavar="LIST",
+                   help="OpenMP threads of one LAMMPS rank, measured beside the ranks (default 2; 1: none)")
     q.add_argument("-o", "--out", required=True, metavar="DIR")
 
     q = ssub.add_parser("table", help="tabulated potentials against the exact expression: error, cost, advice",
@@ -325,8 +335,15 @@ def cmd_show(args) -> int:
     return 0
 
 
+def _with_threads(args) -> None:
+    """--threads N is --set lammps.threads=N."""
+    if getattr(args, "threads", None):
+        args.sets = [*args.sets, f"lammps.threads={args.threads}"]
+
+
 def cmd_deck(args) -> int:
     check_output_dir(args.out)
+    _with_threads(args)
     scene, notes = prepare(load_scene(args.scene, args.sets, _overrides(args)), "lammps", _fixed(args))
     deck = write_deck(scene)
     with staged(args.out) as stage:
@@ -340,12 +357,19 @@ def cmd_deck(args) -> int:
 def cmd_run(args) -> int:
     if args.np > 1 and args.engine != "lammps":
         raise InputError("--np applies to the lammps engine only; the reference engine runs on one core")
+    if args.threads and args.engine != "lammps":
+        raise InputError("--threads applies to the lammps engine only; the reference engine runs on one core")
     cores = os.cpu_count() or 1
     if args.np > cores and not args.oversubscribe:
         raise InputError(f"--np {args.np} is more ranks than the {cores} cores of this machine; "
                          "add --oversubscribe to run them anyway")
     check_output_dir(args.out)
+    _with_threads(args)
     scene = load_scene(args.scene, args.sets, _overrides(args))
+    threads = scene.lammps.threads if args.engine == "lammps" else 1
+    if args.np * threads > cores and not args.oversubscribe:
+        raise InputError(f"--np {args.np} times {threads} threads is more than the {cores} cores of this machine; "
+                         "add --oversubscribe to run them anyway")
     try:
         s = run_scene(scene, args.out, args.engine, ranks=args.np, progress=not args.quiet, fixed=_fixed(args),
                       checkpoint_every=args.checkpoint_every)
@@ -467,6 +491,7 @@ def cmd_stability(args) -> int:
 
 def cmd_scaling(args) -> int:
     s = run_scaling_study(args.scene, args.sets, args.n, args.out, steps=args.steps, ranks=tuple(args.ranks),
+                          threads=tuple(t for t in args.threads if t > 1),
                           progress=not args.quiet)
     print("fitted exponents of cost ~ N^p: " + ", ".join(f"{k} {v:.3f}" for k, v in s["exponents"].items() if v))
     print(f"-> {args.out}/study.json")

@@ -50,6 +50,8 @@ LAMMPS_OPTIONS: dict[str, Param] = {
     "surface_route": Param(str, "LAMMPS route of the smooth particles' surface energy: meam/spline in the deck, a "
                            "NumPy fix external in-process on one rank, or auto (external in-process)",
                            choices=("auto", "meam-spline", "external")),
+    "threads": Param(int, "OpenMP threads per MPI rank of the LAMMPS engine (package omp N, suffix omp)", ge=1,
+                     le=1024),
 }
 SECTIONS = {"": {"scene", "name", "title"}, "run": {"integrator", "dt", "time", "steps"},
             "output": {"thermo_every", "dump_every"}, "lammps": set(LAMMPS_OPTIONS)}

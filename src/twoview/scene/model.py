@@ -279,6 +279,8 @@ class LammpsOptions:
     meam/spline beside eam/alloy, the deck's route, any number of ranks), "external" (fix external with a
     NumPy callback, in-process on one rank, ~3x faster) or "auto" (external in-process, meam/spline under
     mpiexec); decks for bare lmp always carry meam/spline.
+    ``threads``: OpenMP threads per MPI rank (``package omp N`` and ``suffix omp`` in the deck); the sums are
+    split among threads, so results differ from one thread's at roundoff.
     """
 
     potential: str = "exact"
@@ -289,6 +291,7 @@ class LammpsOptions:
     neighbor_skin: float = 0.0
     atom_sort: bool = False
     surface_route: str = "auto"
+    threads: int = 1
 
 
 @dataclass(frozen=True)

@@ -30,5 +30,6 @@ def collect(run_dir) -> dict:
     status, message = scan_thermo(run_dir, scene.run.dt)
     return finish_run(scene, run_dir, engine="lammps", wall_seconds=_wall_seconds(run_dir / "log.lammps"),
                       force_evaluations=scene.run.steps + 1, status=status, message=message,
-                      extra={"ranks": None, "collected": "run outside twoview; wall_seconds from log.lammps "
+                      extra={"ranks": None, "threads": scene.lammps.threads,
+                             "collected": "run outside twoview; wall_seconds from log.lammps "
                              "(whole seconds)"})

@@ -82,6 +82,14 @@ def atom_modify(scene) -> str:
     return "atom_modify map array" + ("" if scene.lammps.atom_sort else " sort 0 0.0")
 
 
+def thread_commands(threads: int) -> list[str]:
+    """OpenMP threads per MPI rank (LAMMPS's OPENMP package): every style with an /omp variant uses it, the
+    others run as without.  A bond-only deck needs a pair style for its bonds to switch (its pair_style zero)."""
+    if threads <= 1:
+        return []
+    return [f"package omp {int(threads)}   # OpenMP threads per MPI rank", "suffix omp"]
+
+
 def neighbor_skin(scene, default: float) -> float:
     """The scene's LAMMPS neighbour skin, or ``default`` when it sets none (0)."""
     return scene.lammps.neighbor_skin or default

@@ -23,7 +23,8 @@ from ...physics.spam_eam import meam_spline_text, setfl_text
 from ...safe_text import check_title
 from ...space import minimum_image
 from .capabilities import md_equivalent, unsupported
-from .commands import DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands
+from .commands import (DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands,
+                       thread_commands)
 from .smd_deck import write_smd_deck
 from .sph_deck import write_sph_deck
 from .surface_external import external_commands
@@ -37,7 +38,15 @@ def write_deck(scene, surface: str = "meam-spline") -> Deck:
 
     ``surface``: how Hoover's surface energy of smooth particles is written, "meam-spline" (pure LAMMPS, the
     deck for bare lmp) or "external" (a fix external whose callback twoview.engines.lammps.surface_external
-    installs in-process)."""
+    installs in-process).  With ``lammps.threads`` above 1 the deck asks for that many OpenMP threads per rank
+    (OPENMP package) right after ``units``, so bare lmp, mpiexec and in-process runs all use them."""
+    deck = _write_deck(scene, surface)
+    at = next(k for k, ln in enumerate(deck.setup) if ln.startswith("units ")) + 1
+    deck.setup[at:at] = thread_commands(scene.lammps.threads)
+    return deck
+
+
+def _write_deck(scene, surface: str) -> Deck:
     reasons = unsupported(scene)
     if reasons:
         raise EngineUnavailable(f"the lammps engine cannot run scene {scene.name}: " + "; ".join(reasons))

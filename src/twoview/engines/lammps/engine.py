@@ -128,9 +128,10 @@ class LammpsEngine(Engine):
             if deleted and ex.status == "ok":  # LAMMPS goes on without the particle: the run is not what was asked
                 ex.status, ex.message = "unstable", deleted
         except EngineError as err:
-            return RunResult("error", str(err), None, 0, lammps_version=version, extra={"ranks": ranks})
+            return RunResult("error", str(err), None, 0, lammps_version=version,
+                             extra={"ranks": ranks, "threads": scene.lammps.threads})
         return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,
-                         extra={"ranks": ranks, **potential_record(scene, ex.measurements), **extra,
+                         extra={"ranks": ranks, "threads": scene.lammps.threads, **potential_record(scene, ex.measurements), **extra,
                                 **({"warnings": notes} if notes else {})})
 
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:

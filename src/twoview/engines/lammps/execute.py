@@ -1,11 +1,9 @@
 """Execute a written deck: in-process through the LAMMPS Python API, or as ``mpiexec -np N lmp``.
 
-In-process, the ``run`` is split into chunks (``run M pre no post no`` after
-the first) of about WATCH_SECONDS of wall time (and at most a twentieth of the
-run) so that progress is shown and the energy is watched between chunks; the
-commands and outputs are the same as those of the single ``run N`` in
-``in.lmp``.  Under mpiexec the rows of thermo.csv are watched as LAMMPS writes
-them (ThermoWatch), and the job is stopped at the first bad row.
+In-process, the deck's commands run as written in ``in.lmp``: one ``run`` per
+phase, split only at checkpoints.  Progress and the energy watch come from the
+rows of thermo.csv as LAMMPS writes them, in-process (a thread beside the run)
+and under mpiexec (ThermoWatch); a bad row stops the run.
 """
 
 from __future__ import annotations
@@ -16,16 +14,19 @@ import json
 import math
 import os
 import re
+import select
 import signal
+import socket
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from ...errors import EngineError
 from ...monitor import Progress, check_energy, energy_scale, first_bad_row
-from ...rundir import read_thermo, thermo_first_row
+from ...rundir import read_thermo
 from .loader import executable, lammps_class
 
 
@@ -67,9 +68,6 @@ class Execution:
 def _lammps_message(err: Exception) -> str:
     text = " ".join(str(err).split())
     return text or type(err).__name__
-
-
-WATCH_SECONDS = 0.5  # in-process LAMMPS runs in chunks of about this much wall time, the energy checked after each
 
 
 def _runs(phases, size):
@@ -164,26 +162,87 @@ def c_stdout_silenced():
         os.close(devnull)
 
 
-def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks: int = 20, measure=None,
+class _RunWatcher(threading.Thread):
+    """While LAMMPS runs in this process (the Python API releases the GIL), read the thermo.csv rows it writes:
+    progress, the energy watch of :class:`ThermoWatch`, and a Ctrl-C or SIGTERM, which are delivered to Python
+    only when the LAMMPS call returns.  A bad row or a signal makes LAMMPS stop the run at its next timer check
+    (``lammps_force_timeout``), so the deck's single ``run N`` is what runs, with no Python work per step."""
+
+    POLL = 0.2  # seconds between reads of thermo.csv
+
+    def __init__(self, lmp, deck, folder: Path, bar):
+        super().__init__(daemon=True)
+        self.lmp, self.bar = lmp, bar
+        self.watch = ThermoWatch(folder / "thermo.csv", deck.dt, deck.watch_from,
+                                 folder / "control.csv" if deck.control_fix else None)
+        self.bad: str | None = None
+        self.halt = threading.Event()
+        self.wake = None
+        if threading.current_thread() is threading.main_thread():
+            a, b = socket.socketpair()
+            a.setblocking(False)
+            b.setblocking(False)
+            try:
+                self.old_fd = signal.set_wakeup_fd(a.fileno(), warn_on_full_buffer=False)
+                self.wake = (a, b)
+            except (ValueError, OSError):
+                a.close()
+                b.close()
+
+    def run(self) -> None:
+        while not self.halt.is_set():
+            if self.wake is not None:
+                ready, _, _ = select.select([self.wake[1]], [], [], self.POLL)
+                if ready:
+                    with contextlib.suppress(OSError):
+                        self.wake[1].recv(64)
+                    self.lmp.force_timeout()  # the signal's Python handler runs once the run returns
+            else:
+                time.sleep(self.POLL)
+            self.check()
+            if self.bad:
+                self.lmp.force_timeout()
+                return
+
+    def check(self) -> None:
+        if self.bad is None:
+            self.bad = self.watch.poll()
+        self.bar.update(self.watch.last_step)
+
+    def finish(self) -> str | None:
+        """Stop the thread, read the last rows; the first bad row's message, if any."""
+        self.halt.set()
+        if self.is_alive():
+            self.join()
+        if self.wake is not None:
+            with contextlib.suppress(ValueError):
+                signal.set_wakeup_fd(self.old_fd)
+            for sock in self.wake:
+                sock.close()
+            self.wake = None
+        self.check()
+        return self.bad
+
+
+def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure=None,
                   checkpoint_every: int = 0, resume: bool = False, install=None) -> Execution:
-    """Run the deck in this process.  ``measure(lmp, step) -> dict``, if given, is called after the
-    first chunk and at the end (its time is not counted in wall_seconds).  ``checkpoint_every``: write a
-    restart file and its record every that many steps; ``resume``: continue from them.  ``install(lmp)``,
-    if given, runs after the setup commands (e.g. to set a fix external callback)."""
+    """Run the deck in this process, with the commands of in.lmp: one ``run`` per phase (split only at
+    checkpoints, continuing with ``run M pre no post no``).  Progress and the energy watch come from the rows of
+    thermo.csv as LAMMPS writes them (:class:`_RunWatcher`).  ``measure(lmp, step) -> dict``, if given, is
+    called after the first run command and at the end (its time is not counted in wall_seconds).
+    ``checkpoint_every``: write a restart file and its record every that many steps; ``resume``: continue from
+    them.  ``install(lmp)``, if given, runs after the setup commands (e.g. to set a fix external callback)."""
     lmp_cls = lammps_class()
     old = os.getcwd()
     os.chdir(folder)
     t0 = time.perf_counter()
-    lmp = None
+    lmp = watcher = None
     done, runs, m, status, message = 0, 0, 0, "ok", ""
     measured, t_measure = [], 0.0
-    e0 = scale = None
-    removed0 = 0.0  # energy the thermostat removed before a resumed run's start
     setup, phases, replay = deck.setup, deck.run_phases(), []
     if resume:
         rec = json.loads((Path(folder) / CHECKPOINT_RECORD).read_text())
-        done, runs, removed0 = int(rec["step"]), int(rec["runs"]), float(rec["removed"])
-        e0, scale = tuple(rec["e0"]), float(rec["scale"])
+        done, runs = int(rec["step"]), int(rec["runs"])
         for name in ("thermo.csv", "traj.dump"):
             with open(Path(folder) / name, "r+b") as fh:
                 fh.truncate(int(rec[f"{'thermo' if name == 'thermo.csv' else 'dump'}_bytes"]))
@@ -200,58 +259,46 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
             install(lmp)
         runs_before = runs  # the first run command of this process needs the full setup
         setup_needed = False  # and so does the one after a checkpoint (its fix print is new)
-        most = deck.steps if deck.single_run else max(1, math.ceil(deck.steps / chunks))
         bar = Progress(label, deck.steps, progress)
-        chunk = most if deck.single_run else min(most, 50)
-        size = (lambda: min(chunk, checkpoint_every - done % checkpoint_every)) if checkpoint_every else \
-            (lambda: chunk)
+        size = (lambda: checkpoint_every - done % checkpoint_every) if checkpoint_every else (lambda: deck.steps)
+        watcher = _RunWatcher(lmp, deck, Path(folder), bar)
+        watcher.start()
         for m, pre, fresh in _runs(phases, size):
             lmp.commands_list(pre)
-            tc = time.perf_counter()
             full = runs == runs_before or (fresh and pre) or setup_needed
             lmp.command(f"run {m}" if full else f"run {m} pre no post no")
             setup_needed = False
-            per_step = (time.perf_counter() - tc) / m
             reached = int(lmp.extract_global("ntimestep"))
-            if reached < done + m:  # fix halt ended the run early (the energy bound, checked inside the run)
+            if reached < done + m:  # the watcher or fix halt (an energy bound checked inside the run) ended it
                 done, runs = reached, runs + 1
                 status = "unstable"
-                message = first_bad(folder, float(deck.dt)) or (
+                message = watcher.finish() or first_bad(folder, float(deck.dt)) or (
                     f"LAMMPS's energy watch (fix halt) stopped the run at step {reached}: the total energy changed "
                     f"beyond its bound; try a smaller dt (now {float(deck.dt):g})")
                 break
-            if not deck.single_run:
-                chunk = max(1, min(most, int(WATCH_SECONDS / per_step) if per_step > 0 else most))
             runs += 1
             done += m
-            ke = lmp.extract_compute("twv_ke", 0, 0)
-            pe = lmp.extract_compute("twv_pe", 0, 0)
-            if e0 is None or (deck.watch_from and done - m < deck.watch_from <= done):
-                e0 = (ke + pe, ke, pe) if e0 is not None else thermo_first_row(folder)
-                scale = energy_scale(*e0)
-            removed = 0.0
-            if done <= deck.watch_from and deck.control_fix:
-                # fix temp/rescale and temp/berendsen report the energy they removed: E + that is conserved
-                removed = removed0 + lmp.extract_fix(deck.control_fix, 0, 0)
-                bad = check_energy(done, ke + pe + removed, e0[0], scale, float(deck.dt))
-            else:
-                bad = check_energy(done, ke + pe, e0[0], scale, float(deck.dt))
-            if bad:
-                status, message = "unstable", first_bad(folder, float(deck.dt)) or bad
-                if "non-finite" in message and deck.lepton:
-                    message = message.split(": the integration")[0] + ": " + LEPTON_HINT
+            if watcher.bad:
+                status, message = "unstable", watcher.finish()
                 break
             if checkpoint_every and done % checkpoint_every == 0 and done < deck.steps:
-                _save_checkpoint(lmp, deck, Path(folder), {"step": done, "runs": runs, "removed": removed,
-                                                           "e0": list(e0), "scale": scale})
+                removed = lmp.extract_fix(deck.control_fix, 0, 0) if done <= deck.watch_from and deck.control_fix \
+                    else 0.0
+                _save_checkpoint(lmp, deck, Path(folder), {"step": done, "runs": runs, "removed": removed})
                 setup_needed = True
             if measure is not None and (runs == 1 or done == deck.steps):
                 tm = time.perf_counter()
                 measured.append(measure(lmp, done))
                 t_measure += time.perf_counter() - tm
-            bar.update(done)
+        if status == "ok":
+            lmp.commands_list(deck.final_output(done))
+            bad = watcher.finish()  # the rows written after the last poll, the final one included
+            if bad:
+                status, message = "unstable", bad
+        if status == "unstable" and "non-finite" in message and deck.lepton:
+            message = message.split(": the integration")[0] + ": " + LEPTON_HINT
+        bar.update(done)
         bar.done()
-        lmp.commands_list(deck.final_output(done))
     except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
         msg = _lammps_message(err)
         advice = blow_up_advice(msg)
@@ -261,6 +308,8 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, chunks:
         message = (f"LAMMPS stopped between steps {done} and {done + m}: {msg.split(' (src/')[0]}; "
                    f"{advice} (dt now {float(deck.dt):g})")
     finally:
+        if watcher is not None:
+            watcher.finish()
         if lmp is not None:
             lmp.close()
         os.chdir(old)

@@ -11,14 +11,15 @@ import ctypes
 
 import numpy as np
 
-from ..reference.system import System
-from ..reference.terms import State
 
 
 def pair_force_error(lmp, scene, step: int) -> dict:
     """max |F_lammps - F_exact| / rms |F_exact| and the relative energy error at the current step.
 
     Works for any interactions the reference engine evaluates (pairs, bonds)."""
+    from ..reference.system import System  # the reference engine's imports only where its forces are needed
+    from ..reference.terms import State
+
     n, d = scene.particles.n, scene.dimension
     x = np.array(lmp.gather_atoms("x", 1, 3), dtype=float).reshape(n, 3)[:, :d]
     f_lmp = np.array(lmp.gather_atoms("f", 1, 3), dtype=float).reshape(n, 3)[:, :d]

@@ -211,7 +211,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["Material", "Contact", "SolidStateError", "TlsphSystem", "spiky_kernel_2d", "stress_update", "stress_rate"]
 
@@ -544,6 +543,8 @@ class TlsphSystem:
         n = self.n
         pi = pj = np.zeros(0, dtype=np.int64)
         if idx.size > 1:
+            from scipy.spatial import cKDTree  # imported here: scipy.spatial costs 0.4 s to import
+
             tree = cKDTree(self.x[idx])
             hmax = 2.0 * float(self.rad[idx].max())
             pairs = tree.query_pairs(hmax, output_type="ndarray")

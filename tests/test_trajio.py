@@ -54,3 +54,27 @@ def test_truncated_dump_is_a_read_error(tmp_path):
         list(iter_frames(tmp_path / "cut.dump"))
     with pytest.raises(ReadError, match="does not exist"):
         list(iter_frames(tmp_path / "none.dump"))
+
+
+def test_last_frame_is_the_last_frame_iter_frames_yields(tmp_path):
+    """A run restarted from step 10 repeats frame 10 (with other data here); the last yielded frame is the first
+    step-10 frame, and last_frame, which parses one frame only, returns exactly it."""
+    from twoview.trajio import iter_frames, last_frame, write_frame
+
+    path = tmp_path / "t.dump"
+    ids, types = np.arange(1, 4), np.ones(3, dtype=int)
+    with path.open("w") as fh:
+        for k, step in enumerate((0, 10, 10, 5)):
+            x = np.full((3, 2), float(k))
+            write_frame(fh, step, (0, 0, 0), (1, 1, 1), (True, True, True), ids, types, x, np.zeros((3, 2)))
+    frames = list(iter_frames(path))
+    last = last_frame(path)
+    assert [f.step for f in frames] == [0, 10] and last.step == 10
+    assert np.array_equal(last.x, frames[-1].x) and float(last.x[0, 0]) == 1.0
+    text = path.read_text()
+    path.write_text(text[:-12])  # the last frame loses part of its last row: a truncated file
+    with pytest.raises(ReadError, match="truncated"):
+        last_frame(path)
+    path.write_text("".join(text.splitlines(keepends=True)[:-2]))  # ... or its last two rows
+    with pytest.raises(ReadError, match="truncated"):
+        last_frame(path)

@@ -97,13 +97,14 @@ def _open(path: str | Path) -> Path:
     return path
 
 
-def iter_frames(path: str | Path) -> Iterator[Frame]:
-    """Stream frames of a dump file in float64, sorted by id (memory: one frame).
+def iter_frames(path: str | Path, start: int = 0) -> Iterator[Frame]:
+    """Stream frames of a dump file in float64, sorted by id (memory: one frame), from byte offset ``start``.
 
     A frame repeated at the start of a new LAMMPS ``run`` (same or earlier step) is skipped."""
     path = _open(path)
     last_step = None
     with path.open() as fh:
+        fh.seek(start)
         while (head := _header(fh, path)) is not None:
             step, n, flags, bounds, names = head
             try:
@@ -138,9 +139,32 @@ def frame_steps(path: str | Path) -> np.ndarray:
 
 
 def last_frame(path: str | Path) -> Frame:
-    frame = None
-    for frame in iter_frames(path):
-        pass
+    """The last frame :func:`iter_frames` yields (the first to reach the largest step), parsing only that one:
+    the other frames' headers are read and their rows skipped."""
+    path = _open(path)
+    starts, steps = [], []
+    with path.open("rb") as fh:
+        while True:
+            at = fh.tell()
+            line = fh.readline()
+            if not line:
+                break
+            if not line.startswith(b"ITEM: TIMESTEP"):
+                raise ReadError(f"{path}: expected 'ITEM: TIMESTEP', got {line.decode(errors='replace').strip()[:40]!r}")
+            try:
+                step = int(fh.readline())
+                fh.readline()
+                n = int(fh.readline())
+            except ValueError as err:
+                raise ReadError(f"{path}: malformed frame header ({err})") from None
+            for _ in range(5 + n):  # box flags, three bounds, the ATOMS line, the rows (each ends its line)
+                if not fh.readline().endswith(b"\n"):
+                    raise ReadError(f"{path}: frame at step {step} is truncated")
+            starts.append(at)
+            steps.append(step)
+    if not steps:
+        raise ReadError(f"trajectory {str(path)!r} holds no frame")
+    frame = next(iter_frames(path, starts[steps.index(max(steps))]), None)
     if frame is None:
         raise ReadError(f"trajectory {str(path)!r} holds no frame")
     return frame

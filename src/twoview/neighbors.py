@@ -63,6 +63,33 @@ def _offsets(ncell, periodic):
     return np.stack([g.ravel() for g in grids], axis=1)
 
 
+def checked_pair_search_inputs(x, lo, hi, periodic, cutoff):
+    """(x (N, d) float64, lo, hi (d,) float64, periodic (d,) bool, cutoff float) of a pair search, checked.
+
+    Raises ValueError for a shape other than (N, d) with d in 1, 2, 3, a cutoff that is not positive and
+    finite or not below half the box length along a periodic axis, or positions that are not finite."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 2 or x.shape[1] not in (1, 2, 3):
+        raise ValueError(f"x must have shape (N, d) with d in 1, 2, 3; got {x.shape}")
+    d = x.shape[1]
+    lo = np.broadcast_to(np.asarray(lo, dtype=np.float64), (d,))
+    hi = np.broadcast_to(np.asarray(hi, dtype=np.float64), (d,))
+    periodic = np.broadcast_to(np.asarray(periodic, dtype=bool), (d,))
+    cutoff = float(cutoff)
+    if not cutoff > 0.0 or not np.isfinite(cutoff):
+        raise ValueError(f"cutoff must be positive and finite; got {cutoff}")
+    box = hi - lo
+    for a in np.flatnonzero(periodic):
+        if not box[a] >= 2.0 * cutoff:
+            raise ValueError(
+                f"cutoff {cutoff} must be below half the box length along periodic "
+                f"axis {a} (length {box[a]}): a pair would interact with several images"
+            )
+    if not np.all(np.isfinite(x)):
+        raise ValueError("positions must be finite")
+    return x, lo, hi, periodic, cutoff
+
+
 def pairs_within(x, lo, hi, periodic, cutoff):
     """All unordered pairs closer than `cutoff`, by cell list (O(N)).
 
@@ -79,26 +106,9 @@ def pairs_within(x, lo, hi, periodic, cutoff):
     the box length along some periodic axis (a pair could then interact
     through more than one periodic image).
     """
-    x = np.asarray(x, dtype=np.float64)
-    if x.ndim != 2 or x.shape[1] not in (1, 2, 3):
-        raise ValueError(f"x must have shape (N, d) with d in 1, 2, 3; got {x.shape}")
+    x, lo, hi, periodic, cutoff = checked_pair_search_inputs(x, lo, hi, periodic, cutoff)
     n, d = x.shape
-    lo = np.broadcast_to(np.asarray(lo, dtype=np.float64), (d,))
-    hi = np.broadcast_to(np.asarray(hi, dtype=np.float64), (d,))
-    periodic = np.broadcast_to(np.asarray(periodic, dtype=bool), (d,))
-    cutoff = float(cutoff)
-    if not cutoff > 0.0 or not np.isfinite(cutoff):
-        raise ValueError(f"cutoff must be positive and finite; got {cutoff}")
     box = hi - lo
-    for a in np.flatnonzero(periodic):
-        if not box[a] >= 2.0 * cutoff:
-            raise ValueError(
-                f"cutoff {cutoff} must be below half the box length along periodic "
-                f"axis {a} (length {box[a]}): a pair would interact with several images"
-            )
-    if not np.all(np.isfinite(x)):
-        raise ValueError("positions must be finite")
-
     empty = np.empty(0, dtype=np.int64)
     if n < 2:
         return empty, empty.copy(), np.empty((0, d)), np.empty(0)
@@ -210,6 +220,13 @@ class VerletList:
         self.x_built = x.copy()
         self.builds += 1
         return True
+
+    def restore(self, i, j, shift, x_built, builds) -> None:
+        """Take the list of a checkpoint: its pairs, their images, the positions it was built at, its count."""
+        self.i, self.j, self.shift, self.x_built = i, j, shift, x_built
+        self.builds = int(builds)
+        self.shift_columns = [np.ascontiguousarray(self.shift[:, a]) if self.periodic[a] else None
+                              for a in range(self.x_built.shape[1])]
 
     def within_cutoff(self, x: np.ndarray):
         """(i, j, d (M, d) = x_i - x_j by the listed image, r2 (M,)) for the pairs closer than the cutoff."""

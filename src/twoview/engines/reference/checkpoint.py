@@ -74,7 +74,6 @@ def list_state(nl) -> dict | None:
 
 
 def restore_list(nl, rec: dict) -> None:
-    nl.i, nl.j, nl.shift, nl.x_built = rec["i"], rec["j"], rec["shift"], rec["x_built"]
-    nl.builds = int(rec["builds"])
-    nl.shift_columns = [np.ascontiguousarray(nl.shift[:, a]) if nl.periodic[a] else None
-                        for a in range(nl.x_built.shape[1])]
+    """Give a VerletList (NumPy or compiled) the arrays of list_state: the pairs are the same either way, so a
+    checkpoint written with one kind of kernels resumes with the other."""
+    nl.restore(rec["i"], rec["j"], rec["shift"], rec["x_built"], rec["builds"])

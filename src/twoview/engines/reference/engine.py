@@ -256,4 +256,5 @@ def _time_loop(scene, stage: Path, progress: bool, checkpoint_every: int = 0, re
         bar.update(steps if status == "ok" else step)
         bar.done()
     extra = {"energy_note": SMOOTH_NOTE, "isolated_particles_max": system.isolated_max} if system.smooth else {}
+    extra["pair_kernels"] = system.kernels
     return RunResult(status, message, time.perf_counter() - t0, system.evaluations, extra=extra)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .compiled import CompiledVerletList
 from .terms import TERMS, Rates, SpamTerm, State
 
 
@@ -40,6 +41,12 @@ class System:
             if isinstance(t, SpamTerm) and t.sph.density == "summation":
                 return t.summation_density(x)
         return None
+
+    @property
+    def kernels(self) -> str:
+        """Which kernels sum the pairs: "numba" (twoview.engines.reference.compiled) where a pair or smooth-particle
+        term uses them, else "numpy"."""
+        return "numba" if any(isinstance(getattr(t, "list", None), CompiledVerletList) for t in self.terms) else "numpy"
 
     @property
     def isolated_max(self) -> int:

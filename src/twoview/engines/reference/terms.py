@@ -15,13 +15,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import InputError
-from ...neighbors import VerletList
 from ...physics.bonds import harmonic_bond_energy, harmonic_bond_fscalar
 from ...physics.kernels import kernel_self, kernel_w, kernel_wfd
 from ...physics.potentials import make_potential
 from ...physics.spam import density_sum, hoover_heat_rate, lammps_heat_rate, pressure, sound_speed
 from ...physics.surface_tension import surface_energy_and_forces
 from ...space import minimum_image
+from . import compiled
 
 
 class SpamStateError(Exception):
@@ -75,16 +75,26 @@ class HarmonicBondTerm:
 
 
 class PairTerm:
-    """A short-ranged pair potential over a Verlet list, pairs processed in cache-sized blocks."""
+    """A short-ranged pair potential over a Verlet list, pairs processed in cache-sized blocks.
+
+    With the compiled kernels (twoview.engines.reference.compiled) Lucy and Poly8 are summed in one compiled
+    pass over the same pairs, in another order (the two paths agree to roundoff); ``kernels`` says which path
+    runs ("numba" or "numpy")."""
 
     velocity_dependent = False
     BLOCK = 16384
 
     def __init__(self, pair, box, masses):
         self.pot = make_potential(pair)
-        self.list = VerletList(box.lo, box.hi, box.periodic, pair.cutoff)
+        self.compiled = compiled.pair_kernel(self.pot) if compiled.active() == "numba" else None
+        self.kernels = "numpy" if self.compiled is None else "numba"
+        self.list = compiled.verlet_list(box.lo, box.hi, box.periodic, pair.cutoff, kernels=self.kernels)
 
     def add(self, s: State, acc: Rates) -> None:
+        if self.compiled is not None:
+            kind, params = self.compiled
+            acc.pe += self.list.pair_forces(s.x, acc.force, kind, params)
+            return
         x, f, nl = s.x, acc.force, self.list
         nl.update(x)
         n, dim, m = x.shape[0], x.shape[1], len(nl.i)
@@ -168,22 +178,37 @@ class SpamTerm:
         self.sph, self.h = sph, float(sph.h)
         self.m = np.asarray(masses, float)
         self.dim = box.dimension
-        self.list = VerletList(box.lo, box.hi, box.periodic, self.h)
+        self.list = compiled.verlet_list(box.lo, box.hi, box.periodic, self.h)
         self.w0 = kernel_self(sph.density_kernel, self.h, self.dim)
         self.calls = 0
         self.isolated_max = 0
+        # The compiled pair sums cover the density, forces, energy and density rates; XSPH and the surface energy
+        # keep the NumPy path.
+        self.fast = (compiled.active() == "numba" and not sph.xsph and not sph.surface_tension)
+        if self.fast:
+            from . import compiled_spam as cs
+
+            self.cs = cs
+            self.code = cs.KERNEL_CODES[sph.kernel]
+            self.dcode = cs.KERNEL_CODES[sph.density_kernel]
+            self.kc = cs.kernel_constants(sph.kernel, self.h, self.dim)
+            self.dkc = cs.kernel_constants(sph.density_kernel, self.h, self.dim)
+            self.hpow = self.h ** (self.dim + 4)
 
     def summation_density(self, x: np.ndarray) -> np.ndarray:
         i, j, _, r2 = self.list.within_cutoff(x)
         return density_sum(i, j, kernel_w(self.sph.density_kernel, r2, self.h, self.dim), self.m, self.w0)
 
     def add(self, s: State, acc: Rates) -> None:
+        if self.fast:
+            return self._add_compiled(s, acc)
         sph, h, m = self.sph, self.h, self.m
         x, v, e = s.x, s.v, s.e
         n = len(x)
         self.calls += 1
         i, j, d, r2 = self.list.within_cutoff(x)
-        lonely = np.setdiff1d(np.arange(n), np.union1d(i, j))
+        counts = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+        lonely = np.flatnonzero(counts == 0)
         if lonely.size and self.calls == 1:
             raise InputError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {h:g} in the initial "
                              "state: a smooth particle must overlap others (move it, or raise h)")
@@ -234,6 +259,55 @@ class SpamTerm:
             for a in range(self.dim):
                 corr[:, a] = np.bincount(i, -m[j] * dv[:, a] * g, n) + np.bincount(j, m[i] * dv[:, a] * g, n)
             acc.xdot = v + sph.xsph * corr
+
+
+    def _lonely(self, counts) -> None:
+        lonely = np.flatnonzero(counts == 0)
+        if lonely.size and self.calls == 1:
+            raise InputError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {self.h:g} in the initial "
+                             "state: a smooth particle must overlap others (move it, or raise h)")
+        self.isolated_max = max(self.isolated_max, int(lonely.size))
+
+    def _add_compiled(self, s: State, acc: Rates) -> None:
+        """The equations of :meth:`add` with the pair sums in one compiled loop (compiled_spam); same checks."""
+        sph, h, m, cs = self.sph, self.h, self.m, self.cs
+        x, v, e = s.x, s.v, s.e
+        n = len(x)
+        self.calls += 1
+        i, j, d, r2 = self.list.within_cutoff(x)
+        counts = np.empty(n, dtype=np.int64)
+        compiled._call(cs.partner_counts, i, j, counts)
+        self._lonely(counts)
+        if sph.density == "summation":
+            cw, _, ihsq = self.dkc
+            rho = np.empty(n)
+            compiled._call(cs.summation_density, i, j, r2, m, self.dcode, h, self.dim, cw, ihsq, self.w0, rho)
+            acc.rho = rho
+        else:
+            rho = s.rho
+        if np.any(~(rho > 0)):
+            k = int(np.argmin(np.where(np.isfinite(rho), rho, -np.inf)))
+            raise SpamStateError(f"particle {k + 1} has density {float(rho[k]):.3g}: densities must be positive")
+        try:
+            pr2 = pressure(sph.eos, rho, e, sph.eos_dict) / (rho * rho)
+        except InputError as err:
+            raise SpamStateError(str(err)) from None
+        c = sound_speed(sph.eos, rho, e, sph.eos_dict) if sph.viscosity else rho
+        _, cg, ihsq = self.kc
+        continuity = sph.density == "continuity"
+        wfd = np.empty(len(i) if sph.conductivity else 0)
+        edot = np.empty(n)
+        rhodot = np.empty(n if continuity else 0)
+        compiled._call(cs.pair_rates, i, j, np.ascontiguousarray(d), r2, np.ascontiguousarray(v), m, pr2, c, rho, h,
+                      float(sph.viscosity or 0.0), 0.01 * h * h, self.code, self.dim, cg, ihsq, self.hpow,
+                      continuity, bool(sph.conductivity), acc.force, edot, rhodot, wfd)
+        if sph.conductivity and sph.heat_flux == "hoover":
+            edot = edot + hoover_heat_rate(i, j, d, wfd, m, rho, e, sph.conductivity, sph.heat_capacity)
+        elif sph.conductivity:
+            edot = edot + lammps_heat_rate(i, j, wfd, m, rho, e, sph.conductivity)
+        acc.edot = edot
+        if continuity:
+            acc.rhodot = rhodot
 
 
 TERMS = {"harmonic_bonds": HarmonicBondTerm, "pair": PairTerm, "gravity": GravityTerm,

@@ -176,6 +176,7 @@ class _RunWatcher(threading.Thread):
         self.watch = ThermoWatch(folder / "thermo.csv", deck.dt, deck.watch_from,
                                  folder / "control.csv" if deck.control_fix else None)
         self.bad: str | None = None
+        self.lock = threading.Lock()
         self.halt = threading.Event()
         self.wake = None
         if threading.current_thread() is threading.main_thread():
@@ -204,10 +205,14 @@ class _RunWatcher(threading.Thread):
                 self.lmp.force_timeout()
                 return
 
-    def check(self) -> None:
-        if self.bad is None:
-            self.bad = self.watch.poll()
-        self.bar.update(self.watch.last_step)
+    def check(self) -> str | None:
+        """Read the rows written since the last read (from this thread or the caller's); the first bad row's
+        message, if any."""
+        with self.lock:
+            if self.bad is None:
+                self.bad = self.watch.poll()
+            self.bar.update(self.watch.last_step)
+            return self.bad
 
     def finish(self) -> str | None:
         """Stop the thread, read the last rows; the first bad row's message, if any."""
@@ -278,7 +283,7 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
                 break
             runs += 1
             done += m
-            if watcher.bad:
+            if watcher.check():  # every row of this run read before anything goes on from its end state
                 status, message = "unstable", watcher.finish()
                 break
             if checkpoint_every and done % checkpoint_every == 0 and done < deck.steps:

@@ -59,13 +59,17 @@ def test_compiled_rates_equal_the_numpy_rates(case, monkeypatch):
     assert a.pe == pytest.approx(b.pe, rel=1e-13, abs=1e-13)
 
 
-def test_a_lonely_particle_is_found_by_the_compiled_path():
+@pytest.mark.parametrize("kernels", ["numba", "numpy"])
+def test_a_lonely_particle_is_found_on_both_paths(kernels, monkeypatch):
     from twoview.errors import InputError
+
+    if kernels == "numpy":
+        monkeypatch.setenv("TWOVIEW_KERNELS", "numpy")
 
     # the gas fills one quarter of the periodic cell: the middle of the opposite quarter is empty
     scene = load_scene("spam-free-expansion", ["n=256"])
     system = System(scene)
-    assert [t for t in system.terms if hasattr(t, "fast")][0].fast
+    assert [t for t in system.terms if hasattr(t, "fast")][0].fast == (kernels == "numba")
     state = _initial_state(scene)
     state.x = state.x.copy()
     lo, hi = np.asarray(scene.box.lo, float), np.asarray(scene.box.hi, float)

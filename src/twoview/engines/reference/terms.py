@@ -207,24 +207,13 @@ class SpamTerm:
         n = len(x)
         self.calls += 1
         i, j, d, r2 = self.list.within_cutoff(x)
-        counts = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
-        lonely = np.flatnonzero(counts == 0)
-        if lonely.size and self.calls == 1:
-            raise InputError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {h:g} in the initial "
-                             "state: a smooth particle must overlap others (move it, or raise h)")
-        self.isolated_max = max(self.isolated_max, int(lonely.size))
+        self._lonely(np.bincount(i, minlength=n) + np.bincount(j, minlength=n))
         if sph.density == "summation":
             rho = density_sum(i, j, kernel_w(sph.density_kernel, r2, h, self.dim), m, self.w0)
             acc.rho = rho
         else:
             rho = s.rho
-        if np.any(~(rho > 0)):
-            k = int(np.argmin(np.where(np.isfinite(rho), rho, -np.inf)))
-            raise SpamStateError(f"particle {k + 1} has density {float(rho[k]):.3g}: densities must be positive")
-        try:
-            pr2 = pressure(sph.eos, rho, e, sph.eos_dict) / (rho * rho)
-        except InputError as err:
-            raise SpamStateError(str(err)) from None
+        pr2 = self._pressure_over_rho2(rho, e)
         wfd = kernel_wfd(sph.kernel, r2, h, self.dim)
         dv = v[i] - v[j]
         dvdr = np.sum(d * dv, axis=1)
@@ -262,11 +251,23 @@ class SpamTerm:
 
 
     def _lonely(self, counts) -> None:
+        """Particles with no partner in range: an error in the initial state, counted (isolated_max) later."""
         lonely = np.flatnonzero(counts == 0)
         if lonely.size and self.calls == 1:
             raise InputError(f"particle {int(lonely[0]) + 1} has no neighbour within h = {self.h:g} in the initial "
                              "state: a smooth particle must overlap others (move it, or raise h)")
         self.isolated_max = max(self.isolated_max, int(lonely.size))
+
+    def _pressure_over_rho2(self, rho, e):
+        """P / rho^2 per particle; a density that is not positive, or a state the EOS refuses, is a SpamStateError."""
+        sph = self.sph
+        if np.any(~(rho > 0)):
+            k = int(np.argmin(np.where(np.isfinite(rho), rho, -np.inf)))
+            raise SpamStateError(f"particle {k + 1} has density {float(rho[k]):.3g}: densities must be positive")
+        try:
+            return pressure(sph.eos, rho, e, sph.eos_dict) / (rho * rho)
+        except InputError as err:
+            raise SpamStateError(str(err)) from None
 
     def _add_compiled(self, s: State, acc: Rates) -> None:
         """The equations of :meth:`add` with the pair sums in one compiled loop (compiled_spam); same checks."""
@@ -285,13 +286,7 @@ class SpamTerm:
             acc.rho = rho
         else:
             rho = s.rho
-        if np.any(~(rho > 0)):
-            k = int(np.argmin(np.where(np.isfinite(rho), rho, -np.inf)))
-            raise SpamStateError(f"particle {k + 1} has density {float(rho[k]):.3g}: densities must be positive")
-        try:
-            pr2 = pressure(sph.eos, rho, e, sph.eos_dict) / (rho * rho)
-        except InputError as err:
-            raise SpamStateError(str(err)) from None
+        pr2 = self._pressure_over_rho2(rho, e)
         c = sound_speed(sph.eos, rho, e, sph.eos_dict) if sph.viscosity else rho
         _, cg, ihsq = self.kc
         continuity = sph.density == "continuity"

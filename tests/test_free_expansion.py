@@ -83,6 +83,22 @@ def test_initial_state_has_e_over_n_two_exactly():
     assert s.run.time == pytest.approx(32.0)  # two sound-traversal times, 2 L / c with c = 2
 
 
+@pytest.mark.parametrize("n, h, rho0", [(1024, 3.0, 4.0), (256, 1.3, 2.5), (64, 1.0, 4.0), (400, 2.0, 9.0)])
+def test_lattice_sum_equals_the_pair_sum(n, h, rho0):
+    # The builder's sum over lattice displacements against every pair by minimum image (brute force, O(N^2)).
+    from twoview.physics.potentials import Lucy
+    from twoview.scenes.free_expansion import geometry, lattice_energy
+    m, a, side = geometry({"n": n, "rho0": rho0})
+    i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    x = np.column_stack([(i.ravel() + 0.5) * a, (j.ravel() + 0.5) * a])
+    d = x[:, None, :] - x[None, :, :]
+    d -= side * np.round(d / side)
+    r = np.sqrt((d**2).sum(-1))[np.triu_indices(n, 1)]
+    lucy = Lucy(h=h, dim=2)
+    brute = float(np.sum(lucy.energy(r[r < h])))
+    assert lattice_energy(m, a, lucy) == pytest.approx(brute, rel=1e-13)  # the same sum in another order
+
+
 def test_builder_refuses_bad_n():
     with pytest.raises(InputError, match="perfect square"):
         load_scene("free-expansion", ["n=1000"])

@@ -38,7 +38,7 @@ def test_resume_equals_the_uninterrupted_run(tmp_path, case, sig):
     proc = start("run", *args, "--checkpoint-every", "50", "-o", str(tmp_path / "o"), cwd=tmp_path)
     try:
         assert wait_for(lambda: checkpointed(tmp_path), 120), "no checkpoint was written"
-        time.sleep(0.3)  # stop it between checkpoints
+        time.sleep(0.05)  # stop it between checkpoints, well before the end (the md-column run takes ~0.4 s)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:

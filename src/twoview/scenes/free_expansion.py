@@ -33,7 +33,6 @@ from ..analysis.partition import partition_from_thermo
 from ..analysis.tradeoff import advice, pareto_front, summary_row
 from ..checks.measures import Measured, measurement, partition, run_context
 from ..errors import InputError
-from ..neighbors import pairs_within
 from ..physics.lucy_fluid import expanded_rpa_partition, mean_field_partition
 from ..physics.potentials import Lucy
 from ..plotting import (comparison_figure, divergence_figure, entropy_compare_figure, pareto_figure,
@@ -64,10 +63,20 @@ def sound_speed(params: dict) -> float:
     return math.sqrt(rho + 2.0 * temp)
 
 
-def lattice_energy(x: np.ndarray, box_side: float, potential: Lucy) -> float:
-    """Total potential energy of positions x (N, 2) in the periodic square box."""
-    _, _, _, r = pairs_within(x, (0.0, 0.0), (box_side, box_side), (True, True), potential.cutoff)
-    return float(np.sum(potential.energy(r)))
+def lattice_energy(m: int, a: float, potential: Lucy) -> float:
+    """Total potential energy of the filled m x m square lattice of spacing a, summed by lattice displacement.
+
+    A displacement (p, q) lattice steps joins (m - |p|)(m - |q|) ordered pairs of the block, so
+    Phi = 1/2 sum over (p, q) != 0 of (m - |p|)(m - |q|) phi(a |(p, q)|): no neighbour search.  Exact for the
+    block in its 2 m a periodic box as long as no pair interacts across the boundary, i.e. (m + 1) a >= h,
+    which the box's side >= 4 h guarantees.
+    """
+    k = min(m - 1, int(potential.cutoff // a) + 1)
+    p, q = np.meshgrid(np.arange(-k, k + 1), np.arange(-k, k + 1), indexing="ij")
+    r = a * np.hypot(p, q)
+    near = (r > 0.0) & (r < potential.cutoff)
+    count = (m - np.abs(p[near])) * (m - np.abs(q[near]))
+    return 0.5 * float(np.sum(count * potential.energy(r[near])))
 
 
 def lattice_state(params: dict) -> tuple[np.ndarray, np.ndarray, float]:
@@ -80,7 +89,7 @@ def lattice_state(params: dict) -> tuple[np.ndarray, np.ndarray, float]:
     i, j = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
     x = np.column_stack([(i.ravel() + 0.5) * a, (j.ravel() + 0.5) * a])
     n = len(x)
-    phi = lattice_energy(x, side, Lucy(h=h, dim=2))
+    phi = lattice_energy(m, a, Lucy(h=h, dim=2))
     ke = params["energy_per_particle"] * n - phi
     if ke <= 0:
         raise InputError(f"energy_per_particle = {params['energy_per_particle']:g} is below the lattice's own "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 
 from ...errors import EngineError, InputError
@@ -13,7 +14,7 @@ from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
 from .smd_deck import deleted_particles
 from .surface_external import SurfaceInstaller
-from .tabulation import pair_force_error
+from .tabulation import ExactForceError
 
 VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with velocity Verlet (fix nve), "
                "so this run uses verlet")
@@ -118,9 +119,11 @@ class LammpsEngine(Engine):
                     ex.status, ex.message = scan_thermo(folder, scene.run.dt)
             else:
                 pairs = any(o.kind == "pair" for o in scene.interactions)
-                measure = (lambda lmp, step: pair_force_error(lmp, scene, step)) if pairs else None
+                measure = ExactForceError(scene) if pairs else None
+                spare_core = scene.lammps.threads < (os.cpu_count() or 1)  # else the warm-up would slow LAMMPS
                 ex = run_inprocess(deck, folder, label, progress, measure=measure, checkpoint_every=checkpoint_every,
-                                   resume=resume, install=install)
+                                   resume=resume, install=install,
+                                   prepare=measure.warm if measure is not None and spare_core else None)
                 if install is not None and install.failure:
                     ex.status = "error"
                     ex.message = f"the surface-energy callback (fix external) failed at {install.failure}"

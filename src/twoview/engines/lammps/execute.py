@@ -139,6 +139,15 @@ def _save_checkpoint(lmp, deck, folder: Path, record: dict) -> None:
             old.unlink(missing_ok=True)
 
 
+def _quietly(fn):
+    def call():
+        try:
+            fn()
+        except Exception:  # noqa: BLE001 - measure() runs the same work again and reports its error there
+            pass
+    return call
+
+
 @contextlib.contextmanager
 def c_stdout_silenced():
     """Send what C code prints to stdout (e.g. MACHDYN's banners, printed even with -screen none) to /dev/null
@@ -194,12 +203,14 @@ class _RunWatcher(threading.Thread):
         while not self.halt.is_set():
             if self.wake is not None:
                 ready, _, _ = select.select([self.wake[1]], [], [], self.POLL)
+                if self.halt.is_set():  # finish() woke this thread: the run is over
+                    return
                 if ready:
                     with contextlib.suppress(OSError):
                         self.wake[1].recv(64)
                     self.lmp.force_timeout()  # the signal's Python handler runs once the run returns
-            else:
-                time.sleep(self.POLL)
+            elif self.halt.wait(self.POLL):
+                return
             self.check()
             if self.bad:
                 self.lmp.force_timeout()
@@ -218,6 +229,9 @@ class _RunWatcher(threading.Thread):
         """Stop the thread, read the last rows; the first bad row's message, if any."""
         self.halt.set()
         if self.is_alive():
+            if self.wake is not None:
+                with contextlib.suppress(OSError):
+                    self.wake[0].send(b"\0")  # end its select() now rather than at the next poll
             self.join()
         if self.wake is not None:
             with contextlib.suppress(ValueError):
@@ -230,18 +244,20 @@ class _RunWatcher(threading.Thread):
 
 
 def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure=None,
-                  checkpoint_every: int = 0, resume: bool = False, install=None) -> Execution:
+                  checkpoint_every: int = 0, resume: bool = False, install=None, prepare=None) -> Execution:
     """Run the deck in this process, with the commands of in.lmp: one ``run`` per phase (split only at
     checkpoints, continuing with ``run M pre no post no``).  Progress and the energy watch come from the rows of
     thermo.csv as LAMMPS writes them (:class:`_RunWatcher`).  ``measure(lmp, step) -> dict``, if given, is
     called after the first run command and at the end (its time is not counted in wall_seconds).
     ``checkpoint_every``: write a restart file and its record every that many steps; ``resume``: continue from
-    them.  ``install(lmp)``, if given, runs after the setup commands (e.g. to set a fix external callback)."""
+    them.  ``install(lmp)``, if given, runs after the setup commands (e.g. to set a fix external callback).
+    ``prepare()``, if given, runs in a thread beside the first run command (LAMMPS releases the GIL) and is
+    waited for before ``measure``; what it raises is left for ``measure`` to meet again."""
     lmp_cls = lammps_class()
     old = os.getcwd()
     os.chdir(folder)
     t0 = time.perf_counter()
-    lmp = watcher = None
+    lmp = watcher = helper = None
     done, runs, m, status, message = 0, 0, 0, "ok", ""
     measured, t_measure = [], 0.0
     setup, phases, replay = deck.setup, deck.run_phases(), []
@@ -268,6 +284,9 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
         size = (lambda: checkpoint_every - done % checkpoint_every) if checkpoint_every else (lambda: deck.steps)
         watcher = _RunWatcher(lmp, deck, Path(folder), bar)
         watcher.start()
+        if prepare is not None and measure is not None:
+            helper = threading.Thread(target=_quietly(prepare), name="twoview-prepare", daemon=True)
+            helper.start()
         for m, pre, fresh in _runs(phases, size):
             lmp.commands_list(pre)
             full = runs == runs_before or (fresh and pre) or setup_needed
@@ -293,6 +312,8 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
                 setup_needed = True
             if measure is not None and (runs == 1 or done == deck.steps):
                 tm = time.perf_counter()
+                if helper is not None:
+                    helper.join()
                 measured.append(measure(lmp, done))
                 t_measure += time.perf_counter() - tm
         if status == "ok":
@@ -315,6 +336,8 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
     finally:
         if watcher is not None:
             watcher.finish()
+        if helper is not None:
+            helper.join()  # never left running into the interpreter's exit
         if lmp is not None:
             lmp.close()
         os.chdir(old)

@@ -12,11 +12,35 @@ import ctypes
 import numpy as np
 
 
+class ExactForceError:
+    """``measure(lmp, step)`` of :func:`run_inprocess`: :func:`pair_force_error` with one exact-force system.
 
-def pair_force_error(lmp, scene, step: int) -> dict:
+    ``warm()`` builds that system and evaluates it once on the scene's initial positions, so that the imports
+    and the compiled kernels' loading (~0.4 s) can be done beside the LAMMPS run, on a core it leaves idle."""
+
+    def __init__(self, scene):
+        self.scene, self.system = scene, None
+
+    def warm(self) -> None:
+        from ..reference.system import System  # the reference engine's imports only where its forces are needed
+        from ..reference.terms import State
+
+        if self.system is None:
+            system = System(self.scene)
+            x = np.asarray(self.scene.particles.positions, dtype=float)
+            system.rates(State(x, np.zeros_like(x)))
+            self.system = system
+
+    def __call__(self, lmp, step: int) -> dict:
+        self.warm()
+        return pair_force_error(lmp, self.scene, step, self.system)
+
+
+def pair_force_error(lmp, scene, step: int, system=None) -> dict:
     """max |F_lammps - F_exact| / rms |F_exact| and the relative energy error at the current step.
 
-    Works for any interactions the reference engine evaluates (pairs, bonds)."""
+    Works for any interactions the reference engine evaluates (pairs, bonds); ``system``: the reference
+    engine's System of the scene, if one is at hand."""
     from ..reference.system import System  # the reference engine's imports only where its forces are needed
     from ..reference.terms import State
 
@@ -24,7 +48,7 @@ def pair_force_error(lmp, scene, step: int) -> dict:
     x = np.array(lmp.gather_atoms("x", 1, 3), dtype=float).reshape(n, 3)[:, :d]
     f_lmp = np.array(lmp.gather_atoms("f", 1, 3), dtype=float).reshape(n, 3)[:, :d]
     pe_lmp = float(lmp.extract_compute("twv_pe", 0, 0))
-    r = System(scene).rates(State(x, np.zeros_like(x)))
+    r = (system or System(scene)).rates(State(x, np.zeros_like(x)))
     f_ex, pe_ex = r.force, r.pe
     rms = float(np.sqrt(np.mean(np.sum(f_ex * f_ex, axis=1))))
     df = np.sqrt(np.sum((f_lmp - f_ex) ** 2, axis=1))

@@ -13,8 +13,16 @@ def _fmt(v) -> str:
     return html.escape(str(v))
 
 
+def _table(t: dict) -> str:
+    e = html.escape
+    head = "".join(f"<th>{e(str(c))}</th>" for c in t["columns"])
+    body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>" for row in t["rows"])
+    note = f"<p class='src'>{e(t['note'])}</p>" if t.get("note") else ""
+    return f"<h3>{e(t['caption'])}</h3><table><tr>{head}</tr>{body}</table>{note}"
+
+
 def render_html(record: dict, figures: list[tuple[str, Path]], notes: list[str], title: str,
-                advice: list[str] | None = None) -> str:
+                advice: list[str] | None = None, tables: list[dict] | None = None) -> str:
     e = html.escape
     verdict = "PASSED" if record["passed"] else f"FAILED ({record['n_failed']} of {record['n_checks']} checks)"
     rows = []
@@ -55,5 +63,6 @@ figure {{ margin: 1.5em 0; }} img {{ max-width: 100%; }} figcaption {{ font-size
 {advice_html}
 <h2>Figures</h2>
 {''.join(figs)}
+{''.join(_table(t) for t in tables or ())}
 </body></html>
 """

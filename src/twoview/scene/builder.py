@@ -63,12 +63,14 @@ class Analysis:
 @dataclass
 class ValidationReport:
     """Figures (caption, file name under the report's ``figures/``), notes and advice for a validation report,
-    and ``extra``: numbers to keep in report.json."""
+    ``extra``: numbers to keep in report.json, and ``tables``: {"caption", "columns": [str], "rows": [[value]],
+    "note" (optional)} each, drawn in the report and kept in report.json."""
 
     figures: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     advice: list = field(default_factory=list)
     extra: dict = field(default_factory=dict)
+    tables: list = field(default_factory=list)
 
 
 class SceneBuilder:

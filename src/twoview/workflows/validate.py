@@ -89,9 +89,11 @@ def validate(spec: str, out_dir, sets=(), progress: bool = True, quick: bool = F
                                case=str(case.path.name), not_applicable=not_applicable, **report.extra)
         if report.advice:
             record["advice"] = report.advice
+        if report.tables:
+            record["tables"] = report.tables
         write_json(stage / "report.json", record)
         html = render_html(record, [(cap, stage / "figures" / name) for cap, name in report.figures],
                            report.notes + not_applicable, title=f"twoview validation: {scene.title}",
-                           advice=report.advice)
+                           advice=report.advice, tables=report.tables)
         (stage / "report.html").write_text(html)
     return record

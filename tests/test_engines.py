@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.workflows.run import run_scene
 from twoview.rundir import output_steps as frame_steps
 from twoview.engines.lammps.loader import executable

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.workflows.run import run_scene
 from twoview.rundir import read_thermo
 from twoview.scenes import load_scene

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.workflows.run import run_scene
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.tables import table_text

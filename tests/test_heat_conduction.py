@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from twoview.analysis import decay
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.engines import get_engine
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.reference.system import System

@@ -84,7 +84,7 @@ LAMMPS_CASES = {
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL])
 @pytest.mark.parametrize("case", LAMMPS_CASES)
 def test_lammps_resume(tmp_path, case, sig):
-    from twoview.compare import compare_runs
+    from twoview.comparison import compare_runs
 
     args, bound = LAMMPS_CASES[case]
     args = args + ["--engine", "lammps", "-q"]

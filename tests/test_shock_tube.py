@@ -10,7 +10,7 @@ import pytest
 
 from twoview.analysis.shock import convergence_order, profile_errors
 from twoview.cli import main
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.engines import get_engine
 from twoview.engines.lammps.capabilities import caveats, unsupported
 from twoview.engines.lammps.sph_deck import write_sph_deck

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.errors import InputError
 from twoview.scenes import load_scene
 from twoview.scenes.spam_column import column_width, geometry, lattice, lattice_factor

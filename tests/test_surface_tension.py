@@ -161,7 +161,7 @@ def test_meam_spline_file_holds_the_mapping():
 
 
 def test_lammps_surface_energy_matches_the_reference_step_for_step(tmp_path):
-    from twoview.compare import compare_runs
+    from twoview.comparison import compare_runs
     base = _blob(0.05, 50)
     scene = dataclasses.replace(base, run=dataclasses.replace(base.run, integrator="verlet"),
                                 outputs=dataclasses.replace(base.outputs, dump_every=10, thermo_every=10))

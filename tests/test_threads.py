@@ -8,7 +8,7 @@ import json
 import pytest
 
 from twoview.cli import main
-from twoview.compare import compare_runs
+from twoview.comparison import compare_runs
 from twoview.engines.lammps.deck import write_deck
 from twoview.scenes import load_scene
 from twoview.workflows.run import run_scene

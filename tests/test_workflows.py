@@ -8,7 +8,7 @@ import pytest
 
 import numpy as np
 
-from twoview.compare import compare_runs, compare_to_dir
+from twoview.comparison import compare_runs, compare_to_dir
 from twoview.workflows.run import run_scene
 from twoview.scenes import load_scene
 from twoview.workflows.timestep_study import fit_slope, run_study

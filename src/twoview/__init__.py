@@ -7,3 +7,32 @@ in-house NumPy reference integrator; both write the same run directory format.
 """
 
 __version__ = "0.1.0"
+
+import sys as _sys
+import types as _types
+
+from . import errors  # noqa: F401 - tv.errors.InputError and the other kinds
+from . import scene as _scene_package
+
+# The Python API (twoview.api) is loaded on first use, so that ``import twoview.<module>`` stays cheap.
+__all__ = ["scene", "scenes", "run", "open_run", "compare", "validate", "Run"]
+
+
+def __getattr__(name: str):
+    if name in __all__:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'twoview' has no attribute {name!r}")
+
+
+class _ScenePackage(_types.ModuleType):
+    """``twoview.scene`` is the package of scene descriptions and, called, :func:`twoview.api.scene`."""
+
+    def __call__(self, spec: str, **kwargs):
+        from . import api
+
+        return api.scene(spec, **kwargs)
+
+
+_sys.modules[_scene_package.__name__].__class__ = _ScenePackage

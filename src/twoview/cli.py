@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .compare import compare_to_dir
+from .comparison import compare_to_dir
 from .engines.lammps.deck import write_deck
 from .errors import InputError, TwoviewError
 from .rundir import check_output_dir, staged

@@ -23,7 +23,7 @@ import numpy as np
 from ..analysis.lyapunov import growth_rate
 from ..analysis.partition import partition_from_thermo
 from ..analysis.tradeoff import fit_slope
-from ..compare import compare_runs
+from ..comparison import compare_runs
 from ..errors import InputError
 from ..physics.theory import NotApplicable
 from ..rundir import read_thermo
@@ -115,7 +115,7 @@ class Context:
         return self._cache[key]
 
     def compare(self, a: Run, b: Run, same_scene: bool = True):
-        """(record, series) of :func:`twoview.compare.compare_runs`, cached."""
+        """(record, series) of :func:`twoview.comparison.compare_runs`, cached."""
         return self.memo((compare_runs, a.name, b.name, same_scene), lambda: compare_runs(a.dir, b.dir, same_scene))
 
     def thermo(self, run: Run) -> dict:

@@ -24,7 +24,7 @@ import dataclasses
 from pathlib import Path
 
 from ..analysis.tradeoff import ROUNDOFF_FLOOR, advice, crossover, fit_slope, pareto_front
-from ..compare import compare_runs
+from ..comparison import compare_runs
 from ..errors import InputError
 from ..plotting import loglog_fit_figure, pareto_figure
 from ..rundir import staged, write_json

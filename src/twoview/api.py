@@ -1,0 +1,176 @@
+"""twoview from Python (notebooks, scripts): the functions the command line calls, with typed results.
+
+    import twoview as tv
+    scene = tv.scene("free-expansion", n=1024, time=8.0)
+    run = tv.run(scene, engine="lammps", out="fe-lammps")
+    run.summary["energy"]["max_abs_rel_error"], run.thermo["ke"], run.last_frame().x
+    ref = tv.run(scene, engine="reference", out="fe-reference")
+    tv.compare(run, ref)["max_position_difference"]
+    tv.validate("chain", out="chain-validation", quick=True)["passed"]
+
+Errors are the CLI's typed exceptions (:mod:`twoview.errors`): :class:`~twoview.errors.InputError` for bad input
+(the CLI's exit 2), :class:`~twoview.errors.EngineUnavailable`, :class:`~twoview.errors.EngineError`,
+:class:`~twoview.errors.ReadError`.  A run that blows up is not an exception: it returns with
+``run.status == "unstable"`` (the CLI's exit 3), as its summary says.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from .comparison import compare_runs, compare_to_dir
+from .errors import InputError, ReadError
+from .rundir import read_summary, read_thermo
+from .scene.model import Scene
+from .scenes import builtin_scenes, load_scene
+from .trajio import Frame, iter_frames, last_frame, open_universe
+from .workflows.run import run_scene
+
+# run settings that go through the typed overrides (the CLI's --dt, --time, ...), the rest through --set
+RUN_SETTINGS = ("integrator", "dt", "time", "steps", "thermo_every", "dump_every")
+
+
+def _set_text(key: str, value: Any) -> str:
+    """``key=value`` as ``--set`` takes it, for a Python value (bool, int, float or str)."""
+    if isinstance(value, bool):
+        return f"{key}={'true' if value else 'false'}"
+    if isinstance(value, (int, np.integer)):
+        return f"{key}={int(value)}"
+    if isinstance(value, (float, np.floating)):
+        if not math.isfinite(float(value)):
+            raise InputError(f"{key} must be a finite number, got {value!r}")
+        return f"{key}={float(value)!r}"  # repr: the same float back
+    if isinstance(value, str):
+        return f"{key}={value}"
+    raise InputError(f"{key} must be a number, a bool or a string, got {type(value).__name__}")
+
+
+def scenes() -> list[str]:
+    """The names of the built-in scenes."""
+    return list(builtin_scenes())
+
+
+def scene(spec: str, *, lammps: dict | None = None, sets: tuple[str, ...] | list[str] = (), **values: Any) -> Scene:
+    """The resolved scene ``spec`` (a built-in name or a TOML file), as ``twoview show`` prints it.
+
+    Keyword arguments are the scene's parameters (``n=1024``), common keys (``title=...``) and the run settings
+    ``integrator``, ``dt``, ``time``, ``steps``, ``thermo_every``, ``dump_every``; ``lammps={"potential":
+    "table"}`` sets LAMMPS options; ``sets`` takes ``--set`` strings as they are.  Unknown keys and bad values
+    raise InputError naming the key and what it accepts."""
+    overrides = {k: values.pop(k) for k in RUN_SETTINGS if k in values}
+    texts = [_set_text(k, v) for k, v in values.items()]
+    texts += [_set_text(f"lammps.{k}", v) for k, v in (lammps or {}).items()]
+    return load_scene(spec, [*texts, *sets], overrides)
+
+
+class Run:
+    """A run directory: ``summary`` (summary.json), ``thermo`` (thermo.csv as a structured array), frames."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if not (self.path / "summary.json").is_file():
+            raise ReadError(f"{self.path} is not a run directory (no summary.json): make one with twoview run, or "
+                            "twoview collect after a bare lmp run")
+        self.summary: dict = read_summary(self.path)
+
+    def __repr__(self) -> str:
+        s = self.summary
+        return (f"Run({str(self.path)!r}: {s.get('scene')} on {s.get('engine')}/{s.get('integrator')}, "
+                f"{s.get('steps_completed')} of {s.get('steps')} steps, status {s.get('status')})")
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    @property
+    def ok(self) -> bool:
+        return self.summary["status"] == "ok"
+
+    @property
+    def thermo(self) -> np.ndarray:
+        """thermo.csv as a NumPy structured array: fields step (int64), time, ke, pe, etotal (totals), and any
+        further columns the scene writes."""
+        cols = read_thermo(self.path)
+        dtype = [(k, np.int64 if k == "step" else np.float64) for k in cols]
+        out = np.empty(len(cols["step"]), dtype=dtype)
+        for k, v in cols.items():
+            out[k] = v
+        return out
+
+    def thermo_frame(self):
+        """thermo.csv as a pandas DataFrame (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise InputError("thermo_frame needs pandas (pip install pandas); Run.thermo is the same table as a "
+                             "NumPy structured array") from None
+        return pd.DataFrame(self.thermo)
+
+    def frames(self) -> Iterator[Frame]:
+        """The frames of traj.dump in step order, each sorted by particle id (twoview.trajio.Frame)."""
+        return iter_frames(self.path / "traj.dump")
+
+    def last_frame(self) -> Frame:
+        return last_frame(self.path / "traj.dump")
+
+    def universe(self, additional_columns=None):
+        """traj.dump as an MDAnalysis Universe (float32 positions; see the README on reading output)."""
+        return open_universe(self.path / "traj.dump", float(self.summary["dt"]), additional_columns)
+
+
+def open_run(path: str | Path) -> Run:
+    """The run directory ``path`` (either engine's, or a bare lmp run after ``twoview collect``)."""
+    return Run(path)
+
+
+def run(scene: Scene, engine: str, out: str | Path, *, np_ranks: int = 1, threads: int | None = None,
+        checkpoint_every: int = 0, progress: bool = False, integrator_fixed: bool = False) -> Run:
+    """Run ``scene`` on ``engine`` ("lammps" or "reference") into the new directory ``out``, as ``twoview run``.
+
+    ``np_ranks``: MPI ranks (lammps); ``threads``: OpenMP threads per rank (lammps); ``integrator_fixed``: the
+    scene's integrator was chosen on purpose (the lammps engine otherwise runs an rk4 scene with Verlet and says
+    so in ``summary["notes"]``)."""
+    if not isinstance(scene, Scene):
+        raise InputError(f"run needs a scene from twoview.scene(...), got {type(scene).__name__}")
+    if threads is not None:
+        if engine != "lammps":
+            raise InputError("threads applies to the lammps engine only; the reference engine runs on one core")
+        scene = load_scene_with_threads(scene, threads)
+    run_scene(scene, out, engine, ranks=np_ranks, progress=progress,
+              fixed=("integrator",) if integrator_fixed else (), checkpoint_every=checkpoint_every)
+    return Run(out)
+
+
+def load_scene_with_threads(scene: Scene, threads: int) -> Scene:
+    """The scene with ``lammps.threads`` set (checked as ``--threads`` is)."""
+    import dataclasses
+
+    from .scene.loader import LAMMPS_OPTIONS
+
+    n = LAMMPS_OPTIONS["threads"].coerce("threads", threads)
+    return dataclasses.replace(scene, lammps=dataclasses.replace(scene.lammps, threads=n))
+
+
+def _dir(r: Run | str | Path) -> Path:
+    return r.path if isinstance(r, Run) else Path(r)
+
+
+def compare(a: Run | str | Path, b: Run | str | Path, out: str | Path | None = None) -> dict:
+    """Compare two runs of one scene, as ``twoview compare``: the comparison record (largest position, velocity
+    and energy differences, the series); with ``out`` also comparison.json and comparison.png there."""
+    if out is not None:
+        return compare_to_dir(_dir(a), _dir(b), out)
+    return compare_runs(_dir(a), _dir(b))[0]
+
+
+def validate(spec: str, out: str | Path, *, quick: bool = False, sets: tuple[str, ...] | list[str] = (),
+             progress: bool = False) -> dict:
+    """Run the validation case of scene ``spec`` into ``out`` (report.json, report.html), as ``twoview
+    validate``; returns the report record (``passed``, ``checks``, ...)."""
+    from .workflows.validate import validate as validate_case  # its figures need matplotlib: loaded on demand
+
+    return validate_case(spec, out, sets=list(sets), progress=progress, quick=quick)

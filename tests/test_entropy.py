@@ -206,3 +206,27 @@ def test_lone_particle_is_left_out_of_the_particle_estimators():
     assert b["particle"] == pytest.approx(a["particle"], abs=1e-14)
     assert b["total_ke"] == pytest.approx(a["total_ke"], abs=1e-14)
     assert np.isfinite(b["cell"])
+
+
+def test_lucy_square_integral_by_quadrature():
+    from scipy.integrate import quad
+
+    from twoview.analysis.entropy import lucy_square_integral
+    from twoview.physics.kernels import lucy_weight
+    for h in (1.0, 3.0):
+        num = quad(lambda r: 2 * np.pi * r * lucy_weight(np.array([r]), h, 2)[0] ** 2, 0, h, epsabs=1e-14)[0]
+        assert lucy_square_integral(h) == pytest.approx(num, rel=1e-10)
+
+
+def test_expected_entropy_increase_parts():
+    from twoview.analysis.entropy import expected_entropy_increase
+    # isothermal fourfold expansion: the ideal gas's ln 4, and nothing from heating
+    e = expected_entropy_increase(1.0, 1.0, 4.0, 1.0, 3.0)
+    assert e["ideal"] == pytest.approx(np.log(4.0), rel=1e-15) and e["heating"] == 0.0
+    # w(0) = 5/(9 pi) at h = 3: the estimator sees ln((4 + w0)/(1 + w0)) instead of ln 4
+    w0 = 5 / (9 * np.pi)
+    assert e["self_term"] == pytest.approx(np.log((4 + w0) / (1 + w0)) - np.log(4.0), rel=1e-12)
+    # -1.5 int w^2 (1 - 1/4), int w^2 = 55/(189 pi) at h = 3
+    assert e["sampling"] == pytest.approx(-1.5 * 55 / (189 * np.pi) * 0.75, rel=1e-12)
+    hot = expected_entropy_increase(0.5, 2.0, 4.0, 1.0, 3.0)
+    assert hot["heating"] == pytest.approx(np.log(4.0)) and hot["total"] == pytest.approx(e["total"] + np.log(4.0))

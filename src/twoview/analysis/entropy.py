@@ -112,3 +112,34 @@ def entropy_series(run_dir: str | Path, h: float, every: int = 1, masses=None) -
         for k in keys:
             out[k].append(s[k])
     return {k: np.asarray(val, dtype=np.int64 if k in ("frame", "isolated") else float) for k, val in out.items()}
+
+
+def lucy_square_integral(h: float) -> float:
+    """int w^2 dA of Lucy's 2D weight, exactly: (5/(pi h^2))^2 2 pi h^2 int_0^1 (1+3s)^2 (1-s)^6 s ds.
+
+    The polynomial integral is 11/210 (expand and integrate term by term), so int w^2 = 55/(21 pi h^2)."""
+    return 55.0 / (21.0 * np.pi * h * h)
+
+
+def expected_entropy_increase(t0: float, tf: float, rho0: float, rhof: float, h: float) -> dict:
+    """The particle estimator's S_f/N - S_0/N between two uniform states (rho0, T0) -> (rhof, Tf), in parts.
+
+    * ``ideal``: ln(rho0 / rhof), the ideal gas's free-expansion increase at fixed T (ln 4 for a fourfold
+      expansion);
+    * ``heating``: ln(Tf / T0), the temperature change (the Lucy fluid turns potential into kinetic energy as it
+      expands, so T rises);
+    * ``self_term``: the estimator's densities include w(0) (rho_i = sum_j m w_ij, j = i too), so it sees
+      rho + w(0) and ln(rho/rho) becomes ln((rho0 + w0)/(rhof + w0)): this part is that minus ``ideal``;
+    * ``sampling``: T_i is a fluctuation about a mean over N_eff = rho / int w^2 neighbours, biased by
+      -1.5 / N_eff for a 2D Maxwellian (ln(1 - 1/N) from the mean, -1/(2N) from averaging a log of
+      chi-square with 2N degrees of freedom), so the change is -1.5 int w^2 (1/rhof - 1/rho0);
+    * ``total``: their sum.
+
+    Uniform, uncorrelated fluids with unit masses: pair correlations and free surfaces are left out."""
+    w0 = 5.0 / (np.pi * h * h)
+    ideal = float(np.log(rho0 / rhof))
+    parts = {"ideal": ideal, "heating": float(np.log(tf / t0)),
+             "self_term": float(np.log((rho0 + w0) / (rhof + w0))) - ideal,
+             "sampling": float(-1.5 * lucy_square_integral(h) * (1.0 / rhof - 1.0 / rho0))}
+    parts["total"] = float(sum(parts.values()))
+    return parts

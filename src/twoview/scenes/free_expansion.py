@@ -256,3 +256,92 @@ def _report(ctx) -> ValidationReport:
                "plateau": {name: part["plateau"] for name, part in parts.items()},
                "step_for_step": {"exact": rec_s["max_position_difference"], "table": rec_t["max_position_difference"]},
                "fields": f["times"].tolist()})
+
+
+# --- Hoover's claims about Figs. 6 and 7 as measurements -----------------------------------------------------
+
+def _homogeneity(ctx, run, which: str, grid: int) -> tuple[dict, float]:
+    """(field_homogeneity of the run's first or last frame, its time), cached."""
+    from ..analysis.homogeneity import field_homogeneity  # numbers for the checks only
+    from ..trajio import iter_frames, last_frame
+
+    def compute():
+        path = run.dir / "traj.dump"
+        fr = next(iter_frames(path)) if which == "first" else last_frame(path)
+        return field_homogeneity(fr.x, fr.v, 1.0, fr.lo, fr.hi, run.scene.parameters["h"], grid), \
+            fr.step * run.scene.run.dt
+    return ctx.memo(("homogeneity", run.name, which, grid), compute)
+
+
+@measurement("free_expansion.field_homogeneity", "ratio of the relative variance var/mean^2 of a smooth-particle "
+             "field (field = rho or ke, on a grid x grid grid, Lucy smoothing of range h) in the first or last frame "
+             "(at = first | last) to that of fully mixed states of the same particles (positions uniform, "
+             "velocities dealt out at random; twoview.analysis.homogeneity); 1 is particle noise; context sigma: "
+             "the mixed states' relative spread", field=(str, ...), at=(str, "last"), grid=(int, 64))
+def _m_field_homogeneity(ctx, runs, field, at="last", grid=64):
+    if field not in ("rho", "ke") or at not in ("first", "last"):
+        raise InputError(f"free_expansion.field_homogeneity: field must be rho or ke and at first or last, "
+                         f"got field = {field!r}, at = {at!r}")
+    out = []
+    for r in runs:
+        res, t = _homogeneity(ctx, r, at, grid)
+        t_s = r.summary["observables"].get("sound_traversal_time") or float("nan")
+        out.append(Measured(r.name, res[field]["ratio"], {**run_context(r), "sigma": res[field]["ratio_sigma"]},
+                            note=f"t = {t:g} ({t / t_s:.2f} sound-traversal times); frame {res[field]['value']:.4g}, "
+                                 f"mixed {res[field]['mixed_mean']:.4g} +- {res[field]['mixed_std']:.2g}"))
+    return out
+
+
+def _window_rise(ctx, run, fraction: float) -> dict:
+    """Rises of the particle and total-K entropy estimators from t = 0 to the last frame at t <= fraction * time."""
+    e = entropies(ctx, run)
+    inside = np.flatnonzero(e["time"] <= fraction * run.scene.run.time + 1e-9)
+    k = int(inside[-1]) if inside.size else 0
+    return {"particle": float(e["particle"][k] - e["particle"][0]), "total_ke": float(e["total_ke"][k] -
+                                                                                      e["total_ke"][0]),
+            "time": float(e["time"][k])}
+
+
+@measurement("free_expansion.adiabatic_entropy_rise", "the particle-based entropy's rise S(t_w)/N - S(0)/N over "
+             "the total-K variant's, t_w the last frame at t <= fraction * the run's duration (the expansion before "
+             "its fronts meet across the periodic boundary); the total-K variant's own rise is the item's context "
+             "value total_ke_rise; quantity = total_ke gives that rise itself", fraction=(float, 0.05),
+             quantity=(str, "ratio"))
+def _m_adiabatic_entropy_rise(ctx, runs, fraction=0.05, quantity="ratio"):
+    if quantity not in ("ratio", "total_ke"):
+        raise InputError(f"free_expansion.adiabatic_entropy_rise: quantity must be ratio or total_ke, got {quantity!r}")
+    out = []
+    for r in runs:
+        w = _window_rise(ctx, r, fraction)
+        ratio = w["particle"] / w["total_ke"] if w["total_ke"] > 0 else float("nan")
+        out.append(Measured(r.name, ratio if quantity == "ratio" else w["total_ke"],
+                            {**run_context(r), "total_ke_rise": w["total_ke"]},
+                            note=f"t_w = {w['time']:g}: particle {w['particle']:.4g}, total-K {w['total_ke']:.4g}"))
+    return out
+
+
+def entropy_increase_parts(ctx, run) -> dict:
+    """The final particle-entropy increase (mean over the last quarter of the frames) beside its expected parts."""
+    from ..analysis.entropy import expected_entropy_increase
+
+    e = entropies(ctx, run)
+    tail = slice(int(0.75 * len(e["time"])), None)
+    obs, p = run.summary["observables"], run.scene.parameters
+    parts = expected_entropy_increase(obs["compensating_ke_per_particle"], obs["ke_per_particle_plateau"],
+                                      p["rho0"], p["rho0"] / 4.0, p["h"])
+    measured = {k: float(np.mean(e[k][tail]) - e[k][0]) for k in ("particle", "cell", "total_ke")}
+    return {"measured": measured, "expected": parts}
+
+
+@measurement("free_expansion.entropy_increase_minus_expected", "the particle-based entropy's final increase "
+             "(mean over the last quarter of the frames) minus its expected value for uniform states: ln 4 + "
+             "ln(T_f/T_0) (T = K/N: the compensating K/N at the start, the plateau's at the end) + the estimator's "
+             "self-term and sampling-bias changes (twoview.analysis.entropy.expected_entropy_increase)")
+def _m_entropy_increase(ctx, runs):
+    out = []
+    for r in runs:
+        d = entropy_increase_parts(ctx, r)
+        out.append(Measured(r.name, d["measured"]["particle"] - d["expected"]["total"], run_context(r),
+                            note=f"measured {d['measured']['particle']:.4g}, expected {d['expected']['total']:.4g} "
+                                 f"(ln 4 = {d['expected']['ideal']:.4g}, heating {d['expected']['heating']:.4g})"))
+    return out

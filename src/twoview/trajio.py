@@ -2,7 +2,12 @@
 
 Both engines write this format with full double precision (``%.17g``, as
 LAMMPS writes it under ``dump_modify format float %.17g``) and frames sorted
-by id.  Two readers:
+by id.  Further per-particle columns (``rho e`` of smooth particles, ``ep sxx
+syy szz sxy seq`` of solids) are labelled with LAMMPS's prefix of a per-atom
+floating-point property, ``d_rho d_e`` ...: ASE's dump reader keeps only
+prefixed columns (``c_ v_ f_ d_ i_``), OVITO keeps any name as a user
+property.  The float64 reader strips the prefix, so that ``Frame.columns`` says
+``rho``, and reads dumps written with the bare names as well.  Two readers:
 
 * :func:`iter_frames` - a float64 streaming text reader, one frame in memory at
   a time; used wherever precision matters (comparisons).
@@ -24,6 +29,17 @@ from .errors import ReadError
 
 COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz")
 VECTOR_COLUMNS = ("x", "y", "z", "vx", "vy", "vz")
+EXTRA_PREFIX = "d_"  # LAMMPS's label of a per-atom floating-point property (fix property/atom d_name)
+
+
+def column_label(name: str) -> str:
+    """The dump label of a further per-particle column: ``rho`` -> ``d_rho``."""
+    return EXTRA_PREFIX + name
+
+
+def column_name(label: str) -> str:
+    """The name a dump label stands for in ``Frame.columns``: ``d_rho`` -> ``rho``; a bare name stays."""
+    return label[len(EXTRA_PREFIX):] if label.startswith(EXTRA_PREFIX) else label
 
 
 @dataclass
@@ -56,13 +72,13 @@ def _pad3(a: np.ndarray) -> np.ndarray:
 
 def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v, extra: dict | None = None) -> None:
     """Append one frame.  ``x`` and ``v`` are (N, d) with d <= 3 (missing axes written as 0);
-    ``extra``: further per-particle columns by name (e.g. rho, e of smooth particles)."""
+    ``extra``: further per-particle columns by name (e.g. rho, e of smooth particles), written as d_rho, d_e."""
     flags = " ".join("pp" if p else "ff" for p in periodic)
     x3, v3 = _pad3(x), _pad3(v)
     extra = extra or {}
     head = [f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{len(ids)}\nITEM: BOX BOUNDS {flags}\n"]
     head += [f"{float(lo[k]):.16e} {float(hi[k]):.16e}\n" for k in range(3)]
-    head.append("ITEM: ATOMS " + " ".join([*COLUMNS, *extra]) + "\n")
+    head.append("ITEM: ATOMS " + " ".join([*COLUMNS, *map(column_label, extra)]) + "\n")
     fh.write("".join(head))
     rows = np.column_stack([x3, v3, *[np.asarray(a, float) for a in extra.values()]])
     fmt = "%d %d " + " ".join(["%.17g"] * (6 + len(extra)))
@@ -100,7 +116,8 @@ def _open(path: str | Path) -> Path:
 def iter_frames(path: str | Path, start: int = 0) -> Iterator[Frame]:
     """Stream frames of a dump file in float64, sorted by id (memory: one frame), from byte offset ``start``.
 
-    A frame repeated at the start of a new LAMMPS ``run`` (same or earlier step) is skipped."""
+    A frame repeated at the start of a new LAMMPS ``run`` (same or earlier step) is skipped.  Column labels
+    ``d_rho`` ... are named ``rho`` ... (:func:`column_name`)."""
     path = _open(path)
     last_step = None
     with path.open() as fh:
@@ -115,7 +132,7 @@ def iter_frames(path: str | Path, start: int = 0) -> Iterator[Frame]:
                 raise ReadError(f"{path}: frame at step {step} is truncated or lacks an id column")
             order = np.argsort(data[:, names.index("id")], kind="stable")
             data = data[order]
-            cols = {nm: data[:, k] for k, nm in enumerate(names)}
+            cols = {column_name(nm): data[:, k] for k, nm in enumerate(names)}
             periodic = tuple(f == "pp" for f in flags) if len(flags) == 3 else (False, False, False)
             if last_step is not None and step <= last_step:
                 continue
@@ -171,12 +188,20 @@ def last_frame(path: str | Path) -> Frame:
 
 
 def open_universe(path: str | Path, dt: float, additional_columns=None):
-    """An MDAnalysis Universe over the dump (positions float32, shifted to a box starting at 0)."""
+    """An MDAnalysis Universe over the dump (positions float32, shifted to a box starting at 0).
+
+    ``additional_columns``: names such as ``rho``; each is asked for by the label the file's first frame
+    gives it (``d_rho``, or ``rho`` in older dumps), and ``ts.data`` holds it under that label."""
     import MDAnalysis as mda
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        kw = {"additional_columns": list(additional_columns)} if additional_columns else {}
+        kw = {}
+        if additional_columns:
+            with _open(path).open() as fh:
+                head = _header(fh, Path(path))
+            labels = head[4] if head else []
+            kw["additional_columns"] = [column_label(n) if column_label(n) in labels else n for n in additional_columns]
         try:
             return mda.Universe(str(path), format="LAMMPSDUMP", dt=dt, **kw)
         except Exception as err:  # MDAnalysis raises several kinds

@@ -22,6 +22,7 @@ from ...physics.potentials import make_potential
 from ...physics.spam_eam import meam_spline_text, setfl_text
 from ...safe_text import check_title
 from ...space import minimum_image
+from ...trajio import column_label
 from .capabilities import md_equivalent, unsupported
 from .commands import (DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands,
                        thread_commands)
@@ -64,7 +65,7 @@ def _write_deck(scene, surface: str) -> Deck:
 
 
 def _smooth_columns(scene, sph) -> tuple:
-    """The dump columns rho and e of an exact MD route, from the per-atom pair energy pe_i.
+    """The dump columns rho and e (labelled d_rho d_e) of an exact MD route, from the per-atom pair energy pe_i.
 
     P = rho^2/2 (Lucy pair potential phi = m^2 w): pe_i = m^2 sum_j w_ij / 2, so rho_i = m w(0) + 2 pe_i / m
     and e_i = rho_i / 2.  P = rho^3 - rho^2 (eam/alloy): pe_i = F(rho_i) = m e_i, so e_i = pe_i / m; rho_i is
@@ -79,9 +80,10 @@ def _smooth_columns(scene, sph) -> tuple:
         w0 = kernel_self("lucy", sph.h, 2)
         cmds += [f"variable twv_rho atom {num(m * w0)}+2.0*c_twv_peatom/{num(m)}   # summation density",
                  "variable twv_e atom 0.5*v_twv_rho   # e = rho/2 along the adiabat of P = rho^2/2"]
-        return cmds, "v_twv_rho v_twv_e", "colname v_twv_rho rho colname v_twv_e e "
+        names = f"colname v_twv_rho {column_label('rho')} colname v_twv_e {column_label('e')} "
+        return cmds, "v_twv_rho v_twv_e", names
     cmds.append(f"variable twv_e atom c_twv_peatom/{num(m)}   # e = F(rho)/m along the adiabat")
-    return cmds, "v_twv_e", "colname v_twv_e e "
+    return cmds, "v_twv_e", f"colname v_twv_e {column_label('e')} "
 
 
 def data_file(scene) -> str:

@@ -20,7 +20,7 @@ afterwards (:func:`deleted_particles`): the run is then not ok.
 
 thermo.csv's pe is the contact energy plus the internal energy sum esph;
 traj.dump carries ``ep`` (effective plastic strain) and the Cauchy stress
-``sxx syy szz sxy`` with its von Mises equivalent ``seq``.
+``sxx syy szz sxy`` with its von Mises equivalent ``seq``, labelled ``d_ep`` ... (twoview.trajio).
 """
 
 from __future__ import annotations
@@ -34,14 +34,16 @@ from ... import __version__
 from ...monitor import ENERGY_JUMP_BOUND, energy_scale
 from ...physics.solid_contact import contact_energy, contact_lepton
 from ...safe_text import check_title
+from ...trajio import column_label
 from ..base import solid_problems
 from .commands import Deck, embedded_state, energy_watch_commands, num, output_commands
 
-SOLID_COLUMNS = "ep sxx syy szz sxy seq"
-DUMP = ("id type x y z vx vy vz c_twv_ep c_twv_stress[1] c_twv_stress[2] c_twv_stress[3] c_twv_stress[4] "
-        "c_twv_stress[7]")
-NAMES = ("colname c_twv_ep ep colname c_twv_stress[1] sxx colname c_twv_stress[2] syy colname c_twv_stress[3] szz "
-         "colname c_twv_stress[4] sxy colname c_twv_stress[7] seq ")
+# the dump's further columns: LAMMPS's per-atom values and the names twoview.trajio gives them (labels d_ep ...)
+_SOLID = {"c_twv_ep": "ep", "c_twv_stress[1]": "sxx", "c_twv_stress[2]": "syy", "c_twv_stress[3]": "szz",
+          "c_twv_stress[4]": "sxy", "c_twv_stress[7]": "seq"}
+SOLID_COLUMNS = " ".join(column_label(n) for n in _SOLID.values())
+DUMP = "id type x y z vx vy vz " + " ".join(_SOLID)
+NAMES = "".join(f"colname {c} {column_label(n)} " for c, n in _SOLID.items())
 
 
 def solid_reasons(scene) -> list[str]:

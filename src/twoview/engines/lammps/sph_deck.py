@@ -37,12 +37,15 @@ import numpy as np
 from ... import __version__
 from ...monitor import ENERGY_JUMP_BOUND, energy_scale
 from ...safe_text import check_title
+from ...trajio import column_label
 from .commands import Deck, atom_modify, embedded_state, energy_watch_commands, neighbor_skin, num, output_commands
 
 def dump_columns(summation: bool) -> tuple[str, str]:
-    """(dump columns, dump_modify colname text): rho and e (per unit mass) after the positions and velocities."""
+    """(dump columns, dump_modify colname text): rho and e (per unit mass) after the positions and velocities,
+    labelled d_rho d_e (twoview.trajio.column_label)."""
     rho = "v_twv_rho" if summation else "c_twv_rho"
-    return f"id type x y z vx vy vz {rho} v_twv_e", f"colname {rho} rho colname v_twv_e e "
+    return (f"id type x y z vx vy vz {rho} v_twv_e",
+            f"colname {rho} {column_label('rho')} colname v_twv_e {column_label('e')} ")
 
 
 def type_masses(p) -> dict[int, float]:
@@ -91,7 +94,7 @@ def write_sph_deck(scene) -> Deck:
         f"# twoview {__version__}: scene {scene.name} (smooth particles, LAMMPS SPH package)",
         f"# Title: {title}",
         "# Run in this folder with:  lmp -in in.lmp   or   mpiexec -np 2 lmp -in in.lmp",
-        "# Writes thermo.csv (pe = internal energy, the sum of esph) and traj.dump (... rho e, e per unit mass).",
+        "# Writes thermo.csv (pe = internal energy, the sum of esph) and traj.dump (... d_rho d_e, e per unit mass).",
         "units lj",
         f"dimension {max(2, scene.dimension)}",
         "boundary " + " ".join("p" if p else "s" for p in per),

@@ -5,6 +5,7 @@
   bench_verlet_run.py       a whole Verlet run on both engines
   bench_spam_cost.py        smooth particles: reference against LAMMPS's SPH package
   bench_threads.py          LAMMPS with 2 OpenMP threads against 1, per scene kind
+  bench_lammps_rk4.py       RK4 on LAMMPS forces (twoview's driver) against fix nve, per force evaluation
   bench_paper_size.py       (--paper) the paper-size free expansion end to end
 
 Run:  .venv/bin/python benchmarks/run_all.py [--paper] [--only NAME ...]
@@ -22,7 +23,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SUITE = ["bench_lammps_overhead.py", "bench_force_cost.py", "bench_verlet_run.py", "bench_spam_cost.py",
-         "bench_threads.py"]
+         "bench_threads.py", "bench_lammps_rk4.py"]
 
 
 def main() -> int:

@@ -28,7 +28,7 @@ BAD = [
     (["run", "chain", "--engine", "reference", "--dt", "-0.1"], "greater than 0"),
     (["run", "chain", "--engine", "reference", "--set", "dt=-1"], "greater than 0"),
     (["run", "chain", "--engine", "gromacs"], "invalid choice"),
-    (["run", "chain", "--engine", "lammps", "--integrator", "rk4"], "velocity Verlet"),
+    (["deck", "chain", "--integrator", "rk4"], "velocity Verlet"),  # bare lmp cannot run RK4
     (["run", "chain", "--engine", "reference", "--np", "2"], "--np applies to the lammps engine"),
     (["run", "chain", "--engine", "reference", "--set", "title=a\nshell touch /tmp/twoview-pwned"], "single line"),
     (["deck", "chain", "--set", "title=$(shell)"], "not accepted"),

@@ -199,3 +199,15 @@ def test_quick_validation_passes(tmp_path):
     assert r["passed"], [c["name"] for c in r["checks"] if not c["passed"]]
     assert r["quick"] and r["lyapunov"]["exact"]["rate"] > 0
     assert (tmp_path / "v" / "report.html").read_text().count("data:image/png;base64,") == 6
+    # The cross-code difference in its parts.  Particle by particle reference RK4 - LAMMPS table = (reference RK4 -
+    # LAMMPS RK4) + (LAMMPS RK4 - LAMMPS Verlet) + (LAMMPS Verlet exact - table), so by the triangle inequality
+    # the total differs from the integrator part by at most the code and tabulation parts, at both times.
+    parts = {row["part"]: row for row in r["error_split"]["rows"]}
+    for t in ("short", "long"):
+        total, integ = parts["total"][t], parts["integrator"][t]
+        assert abs(total - integ) <= parts["code (roundoff)"][t] + parts["tabulation"][t] + 1e-12
+    assert parts["code (roundoff)"]["short"] <= 1e-11 < parts["tabulation"]["short"]  # roundoff; a 1e-4 force error
+    split = next(t for t in r["tables"] if t["caption"].startswith("The cross-code difference"))
+    assert split["rows"][-1][0] == "chaos"
+    sizes = next(t for t in r["tables"] if t["caption"].startswith("The final entropy increase"))
+    assert [row[1] for row in sizes["rows"]] == [1024, 1024]  # the quick case: lammps-exact and reference-rk4

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from twoview.engines import ENGINES, get_engine
+from twoview.engines.lammps.deck import write_deck
 from twoview.errors import EngineUnavailable, InputError
 from twoview.scene.builder import SceneBuilder
 from twoview.scene.loader import builtin_scenes, read_scene_file, scene_to_toml
@@ -48,8 +49,9 @@ def test_lammps_runs_an_rk4_scene_with_verlet_unless_rk4_was_asked_for(tmp_path)
     assert scene.run.integrator == "rk4"
     prepared, notes = prepare(scene, "lammps")
     assert prepared.run.integrator == "verlet" and "uses verlet" in notes[0]
-    with pytest.raises(EngineUnavailable, match="velocity Verlet"):
-        prepare(scene, "lammps", fixed=("integrator",))
+    assert prepare(scene, "lammps", fixed=("integrator",)) == (scene, [])  # rk4 asked for: the RK4 driver runs it
+    with pytest.raises(EngineUnavailable, match="velocity Verlet"):  # ... but a deck for bare lmp cannot
+        write_deck(scene)
     s = run_scene(scene, tmp_path / "l", "lammps", progress=False)
     assert s["integrator"] == "verlet" and s["notes"] == notes and s["lammps_options"]["potential"] == "exact"
     assert prepare(scene, "reference") == (scene, [])  # the reference engine runs RK4 itself

@@ -202,7 +202,9 @@ def _report(ctx) -> ValidationReport:
                f"dt = {rk4[0].scene.run.dt:g} and t = {time:g}: relative energy error {e001['final_rel_error']:.3g} "
                "(the exact RK4 prediction is within rounding of it). The paper does not state the time span of "
                "Fig. 4; the error grows linearly in t, so a shorter span gives a proportionally smaller error.",
-               "The LAMMPS engine integrates with fix nve (velocity Verlet) only; RK4 runs on the reference engine."],
+               "The LAMMPS runs here integrate with fix nve (velocity Verlet); RK4 runs on the reference engine "
+               "(RK4 on LAMMPS forces, --engine lammps --integrator rk4, equals it to rounding: "
+               "tests/test_lammps_rk4.py)."],
         advice=advice(rows, key, "energy error") + (
             [f"RK4 needs fewer force evaluations than Verlet for energy errors below {cx['error']:.2g} "
              f"(about {cx['force_evaluations']:.0f} evaluations over t = {time:g})"] if cx else []),

@@ -150,7 +150,10 @@ class FreeExpansionBuilder(SceneBuilder):
         }
 
     def validation_report(self, ctx) -> ValidationReport:
-        return _report(ctx)
+        report = _report(ctx)
+        add_error_split(ctx, report)
+        add_entropy_sizes(ctx, report)
+        return report
 
 
 BUILDER = FreeExpansionBuilder()
@@ -345,3 +348,120 @@ def _m_entropy_increase(ctx, runs):
                             note=f"measured {d['measured']['particle']:.4g}, expected {d['expected']['total']:.4g} "
                                  f"(ln 4 = {d['expected']['ideal']:.4g}, heating {d['expected']['heating']:.4g})"))
     return out
+
+
+# --- The cross-code difference in its parts ------------------------------------------------------------------
+
+# (part, what the two runs share and what differs, the pair of 50-step runs, the pair of long runs)
+SPLIT_PARTS = (
+    ("total", "reference RK4 (exact formula) against LAMMPS fix nve with the table: the cross-code difference",
+     ("short-reference-rk4", "short-lammps-table"), ("reference-rk4", "lammps-table")),
+    ("total, defaults", "reference RK4 against LAMMPS fix nve exact (each engine's default): integrator and code",
+     ("short-reference-rk4", "short-lammps-exact"), ("reference-rk4", "lammps-exact")),
+    ("tabulation", "LAMMPS table against LAMMPS exact (lepton), same integrator (fix nve)",
+     ("short-lammps-exact", "short-lammps-table"), ("lammps-exact", "lammps-table")),
+    ("integrator", "LAMMPS RK4 (twoview's driver) against LAMMPS fix nve, same LAMMPS forces (exact)",
+     ("short-lammps-rk4", "short-lammps-exact"), ("lammps-rk4", "lammps-exact")),
+    ("code (roundoff)", "reference RK4 against LAMMPS RK4: same integrator, same forces",
+     ("short-reference-rk4", "short-lammps-rk4"), ("reference-rk4", "lammps-rk4")),
+)
+
+
+def _difference_at(ctx, pair, t: float) -> tuple[float, float]:
+    """(max |dx| of two runs at their last common frame at or before time t, that frame's time)."""
+    _, s = ctx.compare(ctx.runs[pair[0]], ctx.runs[pair[1]])
+    k = int(np.flatnonzero(s["frame_time"] <= t + 1e-9)[-1])
+    return float(s["position_difference"][k]), float(s["frame_time"][k])
+
+
+def error_split(ctx) -> dict | None:
+    """Each part of the cross-code difference at two times: the end of the 50-step runs and the last common frame
+    of the long runs inside the suggested horizon (t = 10, where the differences still grow exponentially, far
+    from saturation); and the chaos, the Lyapunov rate of the code (roundoff) difference.  None when the case
+    lacks the runs."""
+    if not {n for part in SPLIT_PARTS for pair in part[2:] for n in pair} <= set(ctx.runs):
+        return None
+    t_short = ctx.runs["short-lammps-rk4"].scene.run.time
+    horizon = BUILDER.suggested_horizon(ctx.runs["lammps-rk4"].scene.parameters)
+    rows, t_long = [], None
+    for name, what, short, long in SPLIT_PARTS:
+        d_short, _ = _difference_at(ctx, short, t_short)
+        d_long, t_long = _difference_at(ctx, long, horizon)
+        rows.append({"part": name, "runs": what, "short": d_short, "long": d_long})
+    code = ctx.compare(ctx.runs["reference-rk4"], ctx.runs["lammps-rk4"])[1]
+    fit = growth_rate(code["frame_time"], code["position_difference"], lo=1e-12)
+    return {"t_short": t_short, "steps_short": ctx.runs["short-lammps-rk4"].scene.run.steps, "t_long": t_long,
+            "rows": rows, "lyapunov": fit, "box": float(ctx.runs["lammps-rk4"].scene.box.lengths[0])}
+
+
+def add_error_split(ctx, report: ValidationReport) -> None:
+    """The table of :func:`error_split` (and its numbers in report.json); nothing when the case lacks the runs."""
+    split = error_split(ctx)
+    if split is None:
+        return
+    ts, tl, fit = split["t_short"], split["t_long"], split["lyapunov"]
+    g = lambda r: f"{r['long'] / r['short']:.3g}" if r["short"] > 0 else "-"  # noqa: E731
+    rows = [[r["part"], r["runs"], f"{r['short']:.3g}", f"{r['long']:.3g}", g(r)] for r in split["rows"]]
+    if fit:
+        rows.append(["chaos", f"Lyapunov growth of the code difference: rate {fit['rate']:.3g} per unit time, fitted "
+                     f"over t = {fit['window'][0]:g}..{fit['window'][1]:g} (R^2 {fit['r2']:.3f}); exp(rate (t2 - t1))",
+                     "", "", f"{math.exp(fit['rate'] * (tl - ts)):.3g}"])
+    else:
+        rows.append(["chaos", "no exponential growth window of the code difference was found", "", "", ""])
+    parts = {r["part"]: r for r in split["rows"]}
+    biggest = max(("tabulation", "integrator", "code (roundoff)"), key=lambda k: parts[k]["short"])
+    report.tables.append({
+        "caption": "The cross-code difference split into its parts: max |dx| (largest distance of a particle in "
+                   "the two runs, minimum image) at two stated times",
+        "columns": ["part", "runs compared", f"t1 = {ts:g} ({split['steps_short']} steps)", f"t2 = {tl:g}",
+                    "growth t1 -> t2"],
+        "rows": rows,
+        "note": (f"Box side L = {split['box']:g}. Particle by particle the differences telescope: reference RK4 - "
+                 "LAMMPS table = code + integrator + tabulation, so the total differs from its largest part by at "
+                 "most the sum of the others; each source (the table's force error, Verlet's against RK4's "
+                 "truncation error, rounding) is amplified by the same chaos. Here the largest part is the "
+                 f"{biggest} (total/{biggest} = {parts['total']['short'] / parts[biggest]['short']:.3g} at t1). The "
+                 "code part is the check rk4_on_lammps_equals_reference_rk4: same integrator, same forces, "
+                 "differences are roundoff.")})
+    report.notes.append(
+        f"Cross-code difference at t = {ts:g}: total {parts['total']['short']:.3g} = tabulation "
+        f"{parts['tabulation']['short']:.3g} / integrator {parts['integrator']['short']:.3g} / code "
+        f"{parts['code (roundoff)']['short']:.3g} (the table below; chaos amplifies each by the Lyapunov factor).")
+    report.extra["error_split"] = split
+
+
+
+# --- The final entropy increase against N, beside ln 4 -------------------------------------------------------
+
+SIZE_RUNS = ("size-1024", "size-2304", "size-4096", "size-9216", "lammps-exact", "reference-rk4")
+
+
+def add_entropy_sizes(ctx, report: ValidationReport) -> None:
+    """A table of the final entropy increase of every run of SIZE_RUNS in the case, in order of N, beside ln 4 and
+    the parts that make the difference (:func:`entropy_increase_parts`)."""
+    runs = sorted((ctx.runs[n] for n in SIZE_RUNS if n in ctx.runs), key=lambda r: (r.scene.particles.n, r.name))
+    if not runs:
+        return
+    rows, record = [], []
+    for r in runs:
+        d = entropy_increase_parts(ctx, r)
+        m, e = d["measured"], d["expected"]
+        rows.append([r.name, r.scene.particles.n, f"{m['particle']:.4f}", f"{m['cell']:.4f}", f"{m['total_ke']:.4f}",
+                     f"{e['ideal']:.4f}", f"{e['heating']:.4f}", f"{e['self_term']:.4f}", f"{e['sampling']:.4f}",
+                     f"{e['total']:.4f}", f"{m['particle'] - e['total']:+.4f}"])
+        record.append({"run": r.name, "n": r.scene.particles.n, "measured": m, "expected": e})
+    report.tables.append({
+        "caption": "The final entropy increase S/N (mean over the last quarter of the frames, minus t = 0) against N, "
+                   "beside the ideal gas's ln 4 and what makes the difference",
+        "columns": ["run", "N", "particle", "cell", "total-K", "ln 4", "heating ln(T_f/T_0)", "self term",
+                    "sampling bias", "expected (sum)", "particle - expected"],
+        "rows": rows,
+        "note": "An ideal gas expanding fourfold at fixed T gains ln 4. The Lucy fluid is not ideal: its potential "
+                "energy Phi/N falls from about 2 to 1/2 as it expands and becomes kinetic energy, so T rises from the "
+                "compensating K/N to the plateau's (T = K/N in 2D) and adds ln(T_f/T_0), which grows with N because "
+                "a larger lattice has less surface and so a higher Phi/N at the start. The estimator's own biases "
+                "take a little off: densities include the self term w(0), and temperatures measured about a local "
+                "mean over N_eff = rho / int w^2 neighbours are low by -1.5/N_eff "
+                "(twoview.analysis.entropy.expected_entropy_increase, for uniform uncorrelated states).",
+    })
+    report.extra["entropy_sizes"] = record

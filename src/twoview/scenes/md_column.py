@@ -121,7 +121,11 @@ def _report(ctx) -> ValidationReport:
                f"Lattice sound speed {c:.4f} (the paper: about 9); front speed reference {fmt(fr)}, LAMMPS {fmt(fl)}.",
                f"Voids at the end: reference {int(sr['void_count'][-1])}, LAMMPS {int(sl['void_count'][-1])}; "
                f"evaporated: reference {int(sr['evaporated'][-1])}, LAMMPS {int(sl['evaporated'][-1])}.",
-               f"Wall time: reference RK4 {ref.summary['wall_seconds']:.1f} s, LAMMPS {lmp.summary['wall_seconds']:.1f} s."],
+               f"Wall time: reference RK4 {ref.summary['wall_seconds']:.1f} s, LAMMPS {lmp.summary['wall_seconds']:.1f} s.",
+               "The reference/LAMMPS difference is not split into integrator, tabulation and code parts here (the "
+               "free-expansion report does so): RK4 on LAMMPS forces (twoview's driver) integrates bonds and pair "
+               "potentials only, and this column needs gravity, the mirror wall, the kinetic-energy control and the "
+               "lateral release, so no run shares LAMMPS's forces with the reference's RK4."],
         extra={"heights": {"reference": sr["height"], "lammps": sl["height"], "hydrostatic": hydro["height"]},
                "front_speed": {"reference": fr, "lammps": fl}, "lattice_sound_speed": c,
                "void_count_final": {"reference": int(sr["void_count"][-1]), "lammps": int(sl["void_count"][-1])},

@@ -5,7 +5,8 @@ potential between all types (pair_style lepton or table), the embedded-atom
 form of SPAM with P = rho^3 - rho^2 (eam/alloy), gravity (fix gravity), the
 mirror wall (fix wall/lepton), kinetic-energy control (fix temp/rescale or
 temp/berendsen) and the lateral release (change_box), integrated by fix nve;
-masses per type.
+masses per type.  Classic RK4 on LAMMPS forces (twoview.engines.lammps.rk4_driver,
+in-process, one rank): bonds and pair potentials only (:func:`rk4_unsupported`).
 
 Smooth particles: exactly when the scene is LAMMPS's own SPH model (Lucy's
 kernel with h the pair cutoff; the continuity equation, or summation density
@@ -126,11 +127,37 @@ def unsupported(scene) -> list[str]:
     if missing:
         reasons.append("it cannot express: " + ", ".join(missing))
     if scene.run.integrator != "verlet":
-        reasons.append(f"the LAMMPS engine integrates with velocity Verlet (fix nve) only, not {scene.run.integrator}; "
-                       "use --integrator verlet, or --engine reference for rk4")
+        reasons.append(f"a LAMMPS deck integrates with velocity Verlet (fix nve) only, not {scene.run.integrator}; "
+                       "use --integrator verlet (`twoview run --engine lammps --integrator rk4` drives RK4 "
+                       "in-process on LAMMPS forces)")
     reasons += _per_type_masses(scene.particles)
     if sum(o.kind == "pair" for o in scene.interactions) > 1:
         reasons.append("it writes one pair potential, acting between all particle types")
+    return reasons
+
+
+# What the RK4 driver (twoview.engines.lammps.rk4_driver) integrates exactly as the reference engine's rk4_step:
+# forces that depend on the positions alone and that LAMMPS sums in its force evaluation.
+RK4_KINDS = {"harmonic_bonds", "pair"}
+RK4_MISSING = {"gravity": "gravity (fix gravity)", "mirror_wall": "the mirror wall (fix wall/lepton)",
+               "kinetic_control": "the kinetic-energy control (fix temp/rescale, temp/berendsen)",
+               "lateral_release": "the lateral release (change_box)",
+               "eam": "the embedded-atom SPAM forces (eam/alloy)"}
+
+
+def rk4_unsupported(scene) -> list[str]:
+    """Every reason the RK4 driver cannot run ``scene``: bonds and pair potentials only (molecular dynamics),
+    as the LAMMPS deck writes them; smooth particles and solids integrate with their own LAMMPS fixes."""
+    sph = next((o for o in scene.interactions if o.kind == "spam"), None)
+    if sph is not None or any(o.kind == "tlsph" for o in scene.interactions):
+        return unsupported(scene)  # their fixes (fix sph, smd/integrate_tlsph) integrate: rk4 is refused there
+    verlet = dataclasses.replace(scene, run=dataclasses.replace(scene.run, integrator="verlet"))
+    reasons = unsupported(verlet)
+    missing = sorted({k for k in scene.kinds() if k in MD_KINDS and k not in RK4_KINDS})
+    if missing:
+        reasons.insert(0, "the RK4 driver on LAMMPS forces has no " + ", ".join(RK4_MISSING.get(k, k) for k in missing)
+                       + " (it integrates bonds and pair potentials only); use --integrator verlet, or "
+                       "--engine reference for rk4")
     return reasons
 
 

@@ -8,16 +8,32 @@ from pathlib import Path
 
 from ...errors import EngineError, InputError
 from ..base import Engine, RunResult
-from .capabilities import caveats, surface_energy_term, unsupported
+from .capabilities import caveats, rk4_unsupported, surface_energy_term, unsupported
 from .deck import write_deck
 from .execute import first_bad, run_inprocess, run_mpiexec, time_steps
 from .loader import lammps_version
+from .rk4_driver import rk4_seconds_per_step, run_rk4
 from .smd_deck import deleted_particles
 from .surface_external import SurfaceInstaller
 from .tabulation import ExactForceError
 
 VERLET_NOTE = ("the scene's integrator is rk4; the lammps engine integrates with velocity Verlet (fix nve), "
-               "so this run uses verlet")
+               "so this run uses verlet (--integrator rk4 drives RK4 on LAMMPS forces instead)")
+
+# The header of the in.lmp of an RK4 run: bare lmp can only integrate with Verlet.
+RK4_DECK_NOTE = [
+    "# NOTE: this run directory's thermo.csv and traj.dump come from twoview's Python RK4 driver (classic",
+    "# fourth-order Runge-Kutta with LAMMPS as the force engine, twoview.engines.lammps.rk4_driver), not from",
+    "# this deck: it integrates with velocity Verlet (fix nve), so `lmp -in in.lmp` gives the Verlet run.",
+]
+RK4_RECORD = {"integration": "classic RK4 in twoview's Python driver (twoview.engines.lammps.rk4_driver), four "
+                             "LAMMPS force evaluations a step through fix external pf/callback",
+              "deck": "in.lmp integrates with velocity Verlet (fix nve): lmp -in in.lmp gives the Verlet run"}
+
+
+def verlet_twin(scene):
+    """The scene with velocity Verlet: what the deck of an RK4 run integrates."""
+    return dataclasses.replace(scene, run=dataclasses.replace(scene.run, integrator="verlet"))
 
 
 def scan_thermo(folder, dt: float) -> tuple[str, str]:
@@ -66,20 +82,24 @@ def surface_callback(route, eam):
 class LammpsEngine(Engine):
     name = "lammps"
     max_ranks = 4096
-    integrators = ("verlet",)
+    integrators = ("verlet", "rk4")
 
     def unsupported(self, scene) -> list[str]:
-        return unsupported(scene)
+        return rk4_unsupported(scene) if scene.run.integrator == "rk4" else unsupported(scene)
 
     def prepare(self, scene, fixed: frozenset = frozenset()):
-        """A scene whose integrator is rk4 runs with velocity Verlet (fix nve), unless the user asked for rk4."""
+        """A scene whose integrator is rk4 runs with velocity Verlet (fix nve), unless the user asked for rk4
+        (then the RK4 driver runs it: twoview.engines.lammps.rk4_driver)."""
         if scene.run.integrator == "rk4" and "integrator" not in fixed:
-            return dataclasses.replace(scene, run=dataclasses.replace(scene.run, integrator="verlet")), [VERLET_NOTE]
+            return verlet_twin(scene), [VERLET_NOTE]
         return scene, []
 
     checkpoints = True
 
     def checkpoint_problem(self, scene, ranks: int = 1) -> str | None:
+        if scene.run.integrator == "rk4":
+            return "checkpoints are not available for RK4 on LAMMPS forces (the Python driver); use --integrator " \
+                   "verlet, or --engine reference for rk4"
         if ranks > 1:
             return "checkpoints of the lammps engine are written in-process: run without --np"
         if write_deck(scene).single_run:
@@ -93,6 +113,8 @@ class LammpsEngine(Engine):
     def run(self, scene, folder: Path, ranks: int = 1, progress: bool = True, checkpoint_every: int = 0,
             resume: bool = False) -> RunResult:
         folder = Path(folder)
+        if scene.run.integrator == "rk4":
+            return self._run_rk4(scene, folder, ranks, progress)
         deck = write_deck(scene)
         version = lammps_version()
         label = f"lammps/verlet {scene.name}" + (f" (mpiexec -np {ranks})" if ranks > 1 else "")
@@ -137,8 +159,32 @@ class LammpsEngine(Engine):
                          extra={"ranks": ranks, "threads": scene.lammps.threads, **potential_record(scene, ex.measurements), **extra,
                                 **({"warnings": notes} if notes else {})})
 
+    def _run_rk4(self, scene, folder: Path, ranks: int, progress: bool) -> RunResult:
+        """Classic RK4 on LAMMPS forces, in-process on one rank; in.lmp (Verlet) is written for bare lmp."""
+        if ranks > 1:
+            raise InputError("--np: RK4 on LAMMPS forces runs in-process on one rank (twoview moves the atoms "
+                             "between LAMMPS's force evaluations); use --np 1, or --integrator verlet")
+        deck = write_deck(verlet_twin(scene))
+        deck.setup[1:1] = RK4_DECK_NOTE
+        deck.write(folder)
+        version = lammps_version()
+        extra = {"ranks": 1, "threads": scene.lammps.threads, "rk4_driver": dict(RK4_RECORD)}
+        pairs = any(o.kind == "pair" for o in scene.interactions)
+        try:
+            ex = run_rk4(deck, scene, folder, f"lammps/rk4 {scene.name}", progress,
+                         measure=ExactForceError(scene) if pairs else None)
+        except EngineError as err:
+            return RunResult("error", str(err), None, 0, lammps_version=version, extra=extra)
+        return RunResult(ex.status, ex.message, ex.wall_seconds, ex.force_evaluations, lammps_version=version,
+                         extra={**extra, **potential_record(scene, ex.measurements)})
+
     def step_cost(self, scene, folder: Path, steps: int, ranks: int = 1) -> dict:
-        """Seconds per fix nve step without output (one force evaluation a step)."""
+        """Seconds per step without output: fix nve (one force evaluation a step), or the RK4 driver (four)."""
+        if scene.run.integrator == "rk4":
+            if ranks > 1:
+                raise InputError("RK4 on LAMMPS forces runs on one rank")
+            t = rk4_seconds_per_step(write_deck(verlet_twin(scene)), scene, Path(folder), steps)
+            return {"seconds_per_step": t, "seconds_per_force_evaluation": t / 4.0}
         route, eam = surface_route(scene, ranks)
         deck = write_deck(scene, surface=route or "meam-spline")
         t = time_steps(deck, Path(folder), steps, ranks, surface_callback(route, eam))

@@ -24,6 +24,7 @@ from .workflows.analysis import entropy_workflow, fields_workflow, partition_wor
 from .workflows.check import check_run
 from .workflows.collect import collect
 from .workflows.column import column_workflow
+from .workflows.fanout import check_jobs
 from .workflows.penetration import penetration_workflow, run_and_draw
 from .workflows.spam_column import spam_column_workflow
 from .workflows.interpenetration import interpenetration_workflow
@@ -130,7 +131,21 @@ def build_parser() -> Parser:
                        "traj.dump; `twoview collect DIR` then adds summary.json.")
     _scene_options(p)
     p.add_argument("--threads", type=_positive_int, metavar="N",
-                   help="OpenMP threads per MPI rank, written into in.lmp (package omp N, suffix omp)")
+                   help="OpenMP threads per MPI rank, written into in.lmp (package omp N, suffix omp); the job "
+                        "script's --cpus-per-task")
+    p.add_argument("--np", type=_positive_int, default=1, metavar="N",
+                   help="MPI ranks the deck is run on: the job script's --ntasks (default 1)")
+    _slurm_options(p, "DIR/job.slurm", "also write DIR/job.slurm, a batch script for sbatch: srun (or mpiexec) lmp "
+                   "-in in.lmp, then twoview collect .")
+    p.add_argument("--slurm-resumable", action="store_true",
+                   help="(implies --slurm) job.slurm runs the scene in-process, `twoview run scene.toml --engine "
+                        "lammps --checkpoint-every K -o run`, and continues after a wall-time limit: at Slurm's "
+                        "warning signal the run stops at its last checkpoint, the job requeues itself and goes on "
+                        "with `twoview resume run`. One rank; not for the SPH and solid decks. Without it, a bare "
+                        "lmp deck cannot continue after its limit (it writes no restart files): the job stops "
+                        "LAMMPS and collects the run as interrupted")
+    p.add_argument("--checkpoint-every", type=_positive_int, metavar="K",
+                   help="with --slurm-resumable: steps between checkpoints (default: a twentieth of the run)")
     p.add_argument("-o", "--out", required=True, metavar="DIR", help="new directory to write")
 
     p = sub.add_parser("run", help="run a scene on one engine", description="Run a scene and write a run directory "
@@ -189,6 +204,9 @@ def build_parser() -> Parser:
     q.add_argument("--dt", required=True, type=_float_list, metavar="LIST", help="comma-separated timesteps")
     q.add_argument("--time", type=_positive_float, help="horizon: duration of every run (default: the scene's "
                    "suggested horizon for chaotic scenes, else its duration); a whole number of steps of every dt")
+    _jobs_options(q, "run the runs")
+    _slurm_options(q, "DIR/study.slurm", "run nothing here: write DIR/study.slurm, a job array of one task per run "
+                   "(`twoview study run-point DIR I`); `twoview study collect DIR` then writes study.json")
     q.add_argument("-o", "--out", required=True, metavar="DIR")
 
     q = ssub.add_parser("stability", help="the largest stable dt of every engine/integrator pair, by bisection",
@@ -200,6 +218,7 @@ def build_parser() -> Parser:
     _scene_options(q, run_controls=False)
     q.add_argument("--steps", type=_positive_int, help="steps per trial (default: the scene's, e.g. 5000 for chain)")
     q.add_argument("--runs", type=_positive_int, default=24, help="at most this many trials per pair (default 24)")
+    _jobs_options(q, "bisect the pairs", " (each pair's trials run in turn, so at most 3 at once)")
     q.add_argument("-o", "--out", required=True, metavar="DIR")
 
     q = ssub.add_parser("scaling", help="cost per step against N (both engines) and MPI ranks (LAMMPS)",
@@ -233,7 +252,20 @@ def build_parser() -> Parser:
                    help="comma-separated particle numbers (default 1024,2304,4096,9216,16384)")
     q.add_argument("--engine", choices=("lammps", "reference"), default="lammps")
     q.add_argument("--integrator", choices=("rk4", "verlet"), help="default: verlet on lammps, the scene's on reference")
+    _jobs_options(q, "run the sizes", " (wall_seconds and atom_steps_per_second are then measured side by side)")
     q.add_argument("-o", "--out", required=True, metavar="DIR")
+
+    q = ssub.add_parser("run-point", help="run one point of a study written with --slurm (an array task)",
+                        description="Run point INDEX of the study in DIR (written by `twoview study timestep ... "
+                        "--slurm`) into DIR/runs/<point>: what array task INDEX of study.slurm does.")
+    q.add_argument("study_dir", metavar="DIR")
+    q.add_argument("index", type=int, metavar="INDEX")
+
+    q = ssub.add_parser("collect", help="assemble study.json of a study written with --slurm",
+                        description="Write study.json, the figures and advice.txt of the study in DIR from its "
+                        "finished points, as the direct study would; refused (exit 2, naming them) while points "
+                        "are missing or failed.")
+    q.add_argument("study_dir", metavar="DIR")
 
     p = sub.add_parser("fields", help="smooth-particle field averages of a run on a grid (Fig. 6)",
                        description="Density, velocity, kinetic energy and temperature (the thermal fluctuation "
@@ -306,6 +338,38 @@ def build_parser() -> Parser:
     return top
 
 
+def _slurm_options(p: argparse.ArgumentParser, script: str, slurm_help: str) -> None:
+    """The options of a Slurm batch script (``twoview deck --slurm``, ``twoview study timestep --slurm``)."""
+    g = p.add_argument_group("Slurm", f"with --slurm, {script} is written for sbatch; every value that goes into it "
+                             "is checked first (bad values: exit 2, nothing written)")
+    g.add_argument("--slurm", action="store_true", help=slurm_help)
+    g.add_argument("--time-limit", metavar="TIME", help="#SBATCH --time, in Slurm's formats: MM, MM:SS, HH:MM:SS, "
+                   "D-HH, D-HH:MM or D-HH:MM:SS (default: the partition's)")
+    for name in ("partition", "account", "qos"):
+        g.add_argument(f"--{name}", metavar="NAME", help=f"#SBATCH --{name}")
+    g.add_argument("--sbatch", action="append", default=[], metavar="KEY=VALUE",
+                   help="any other #SBATCH option (repeatable), e.g. --sbatch mem=4G or --sbatch exclusive")
+
+
+def _jobs_options(p: argparse.ArgumentParser, what: str, note: str = "") -> None:
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help=f"{what} N at a time on a local process pool "
+                   f"(default 1): study.json holds the same numbers, timings aside{note}; at most the number of "
+                   "cores unless --oversubscribe")
+    p.add_argument("--oversubscribe", action="store_true", help="allow --jobs above the number of cores")
+
+
+def _slurm_request(args, wanted: bool):
+    """The checked Slurm request of ``args``, None without --slurm; Slurm options without it are refused."""
+    given = [f"--{k.replace('_', '-')}" for k in ("time_limit", "partition", "account", "qos", "sbatch")
+             if getattr(args, k)]
+    if not wanted:
+        if given:
+            raise InputError(f"{given[0]} applies with --slurm")
+        return None
+    from .workflows.slurm import slurm_request
+    return slurm_request(args.time_limit, args.partition, args.account, args.qos, args.sbatch)
+
+
 def _overrides(args) -> dict:
     return {"integrator": args.integrator, "dt": args.dt,
             "time": args.time, "steps": args.steps, "thermo_every": args.thermo_every,
@@ -342,15 +406,32 @@ def _with_threads(args) -> None:
 
 
 def cmd_deck(args) -> int:
+    slurm = _slurm_request(args, args.slurm or args.slurm_resumable)
+    if args.checkpoint_every is not None and not args.slurm_resumable:
+        raise InputError("--checkpoint-every applies with --slurm-resumable (a bare lmp deck writes no checkpoints)")
     check_output_dir(args.out)
     _with_threads(args)
     scene, notes = prepare(load_scene(args.scene, args.sets, _overrides(args)), "lammps", _fixed(args))
     deck = write_deck(scene)
+    job = None
+    if slurm is not None:
+        from .workflows.slurm import deck_job
+        job = deck_job(scene, slurm, ranks=args.np, resumable=args.slurm_resumable,
+                       checkpoint_every=args.checkpoint_every)
     with staged(args.out) as stage:
         deck.write(stage)
         (stage / "scene.toml").write_text(scene_to_toml(scene))
+        if job is not None:
+            (stage / "job.slurm").write_text(job)
+            (stage / "job.slurm").chmod(0o755)
     _notes(notes)
-    print(f"wrote {args.out}/in.lmp and data.lmp; run with:  cd {args.out} && lmp -in in.lmp")
+    run = f"mpiexec -np {args.np} lmp -in in.lmp" if args.np > 1 else "lmp -in in.lmp"
+    if job is None:
+        print(f"wrote {args.out}/in.lmp and data.lmp; run with:  cd {args.out} && {run}")
+    else:
+        what = "runs it with checkpoints into run/ and resumes" if args.slurm_resumable else f"runs {run} and collects"
+        print(f"wrote {args.out}/in.lmp, data.lmp and job.slurm ({what}); submit with:  cd {args.out} && "
+              "sbatch job.slurm")
     return 0
 
 
@@ -449,9 +530,38 @@ def cmd_compare(args) -> int:
 
 def cmd_study(args) -> int:
     if args.study != "timestep":
-        return {"sizes": cmd_sizes, "stability": cmd_stability, "scaling": cmd_scaling, "table": cmd_table}[args.study](args)
+        return {"sizes": cmd_sizes, "stability": cmd_stability, "scaling": cmd_scaling, "table": cmd_table,
+                "run-point": cmd_study_point, "collect": cmd_study_collect}[args.study](args)
+    slurm = _slurm_request(args, args.slurm)
+    check_jobs(args.jobs, args.oversubscribe)
+    if slurm is not None:
+        if args.jobs != 1:
+            raise InputError("--jobs runs the points here; with --slurm they run as array tasks: give one of them")
+        from .workflows.study_array import write_study_array
+        plan = write_study_array(args.scene, args.sets, args.dt, args.out, slurm, time=args.time)
+        k = len(plan["points"])
+        print(f"wrote {args.out}/study.slurm: a job array of {k} runs (tasks 0-{k - 1}); submit with:  cd {args.out} "
+              f"&& sbatch study.slurm,  then:  twoview study collect {args.out}")
+        return 0
+    s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet,
+                  jobs=args.jobs)
+    return _print_timestep_study(s, args.out)
 
-    s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet)
+
+def cmd_study_point(args) -> int:
+    from .workflows.study_array import run_study_point
+    point, s = run_study_point(args.study_dir, args.index, progress=not args.quiet)
+    print(f"point {point['index']} ({point['tag']}): {s['status']}, {s['steps_completed']} of {s['steps']} steps "
+          f"-> {args.study_dir}/runs/{point['tag']}")
+    return 0 if s["status"] in ("ok", "unstable") else _status_exit(s)  # an unstable dt is a measured result
+
+
+def cmd_study_collect(args) -> int:
+    from .workflows.study_array import collect_study
+    return _print_timestep_study(collect_study(args.study_dir), args.study_dir)
+
+
+def _print_timestep_study(s, out) -> int:
     for r in s["rows"]:
         print(f"{r['engine']:9s} {r['integrator']:6s} dt={r['dt']:<8g} max rel error {r['max_abs_rel_error']:.3e}  "
               f"{r['force_evaluations']:8d} force evals  {r['wall_seconds']:.3g} s  {r['status']}")
@@ -462,7 +572,7 @@ def cmd_study(args) -> int:
         print(f"RK4 is cheaper than Verlet (reference engine, force evaluations) below an energy error of {cx['error']:.2g}")
     for line in s["advice"]:
         print(line)
-    print(f"-> {args.out}/study.json")
+    print(f"-> {out}/study.json")
     return 0
 
 
@@ -480,7 +590,7 @@ def cmd_validate(args) -> int:
 
 def cmd_stability(args) -> int:
     s = run_stability_study(args.scene, args.sets, args.out, steps=args.steps, max_runs=args.runs,
-                            progress=not args.quiet)
+                            progress=not args.quiet, jobs=check_jobs(args.jobs, args.oversubscribe))
     for r in s["rows"]:
         theory = f", theory {r['theory_dt']:.6g}" if r["theory_dt"] else ""
         print(f"{r['engine']}/{r['integrator']}: largest stable dt {r['max_stable_dt']}, first unstable "
@@ -508,7 +618,8 @@ def cmd_table(args) -> int:
 
 def cmd_sizes(args) -> int:
     s = run_size_study(args.scene, args.sets, args.n or DEFAULT_SIZES, args.out, engine=args.engine,
-                       integrator=args.integrator, progress=not args.quiet)
+                       integrator=args.integrator, progress=not args.quiet,
+                       jobs=check_jobs(args.jobs, args.oversubscribe))
     for r in s["rows"]:
         print(f"N = {r['n']:6d}: {r['steps']} steps in {r['wall_seconds']:.3g} s ({r['atom_steps_per_second']:.3g} "
               f"atom-steps/s); plateau K/N {r['ke_per_particle_plateau']['mean']:.4f}; entropy increase "

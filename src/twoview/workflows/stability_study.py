@@ -8,16 +8,20 @@ lost by LAMMPS.  From the scene's dt the step is doubled until a trial fails
 (or halved until one succeeds), then the bracket is bisected; at most
 ``max_runs`` trials per pair.  Where linear theory applies (the chain), the
 builder's ``stability_theory(params, integrator)`` hook gives the expected limit.
+
+The pairs are independent (``--jobs`` bisects them side by side); the study holds no timings.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 from ..errors import InputError
 from ..plotting import stability_figure
 from ..rundir import staged, write_json
 from ..scenes import get_builder, load_scene
+from .fanout import run_tasks
 from .run import run_scene
 from .timestep_study import PAIRS
 
@@ -49,8 +53,32 @@ def _bisect(trial, dt0: float, max_runs: int, rel_tol: float):
     return lo, hi, runs
 
 
+def bisect_pair(spec: str, sets, engine: str, integrator: str, steps: int, dt0: float, max_runs: int,
+                rel_tol: float, runs_dir, progress: bool = True) -> tuple:
+    """(largest stable dt, smallest unstable dt, runs, trials) of one engine/integrator pair; the trials' run
+    directories go into ``runs_dir``."""
+    trials = []
+
+    def trial(dt):
+        scene = load_scene(spec, sets, {"dt": dt, "steps": steps, "integrator": integrator})
+        scene = dataclasses.replace(scene, outputs=dataclasses.replace(
+            scene.outputs, dump_every=steps, thermo_every=max(1, steps // 200)))
+        run_dir = Path(runs_dir) / f"{engine}-{integrator}-dt{dt:.8g}"
+        s = run_scene(scene, run_dir, engine, progress=False, fixed=("integrator",), analyses=False)
+        trials.append({"engine": engine, "integrator": integrator, "dt": dt, "status": s["status"],
+                       "steps_completed": s["steps_completed"],
+                       "max_abs_rel_error": s["energy"]["max_abs_rel_error"], "message": s["message"]})
+        if progress:
+            print(f"stability {engine}/{integrator}: dt = {dt:.8g} {s['status']}", flush=True)
+        return s["status"] == "ok"
+
+    lo, hi, runs = _bisect(trial, dt0, max_runs, rel_tol)
+    return lo, hi, runs, trials
+
+
 def run_stability_study(spec: str, sets, out_dir, steps: int | None = None, pairs=PAIRS, max_runs: int = 24,
-                        rel_tol: float = 1e-4, progress: bool = True) -> dict:
+                        rel_tol: float = 1e-4, progress: bool = True, jobs: int = 1) -> dict:
+    """``jobs``: pairs bisected at a time (a local process pool above 1); the numbers do not depend on it."""
     base = load_scene(spec, sets)
     builder = get_builder(base.builder)
     steps = int(steps or builder.stability_steps)
@@ -59,21 +87,12 @@ def run_stability_study(spec: str, sets, out_dir, steps: int | None = None, pair
     rows, trials = [], []
     with staged(out_dir) as stage:
         (stage / "runs").mkdir()
-        for engine, integrator in pairs:
-            def trial(dt, engine=engine, integrator=integrator):
-                scene = load_scene(spec, sets, {"dt": dt, "steps": steps, "integrator": integrator})
-                scene = dataclasses.replace(scene, outputs=dataclasses.replace(
-                    scene.outputs, dump_every=steps, thermo_every=max(1, steps // 200)))
-                run_dir = stage / "runs" / f"{engine}-{integrator}-dt{dt:.8g}"
-                s = run_scene(scene, run_dir, engine, progress=False, fixed=("integrator",), analyses=False)
-                trials.append({"engine": engine, "integrator": integrator, "dt": dt, "status": s["status"],
-                               "steps_completed": s["steps_completed"],
-                               "max_abs_rel_error": s["energy"]["max_abs_rel_error"], "message": s["message"]})
-                if progress:
-                    print(f"stability {engine}/{integrator}: dt = {dt:.8g} {s['status']}", flush=True)
-                return s["status"] == "ok"
-
-            lo, hi, runs = _bisect(trial, base.run.dt, max_runs, rel_tol)
+        tasks = [(spec, list(sets), engine, integrator, steps, base.run.dt, max_runs, rel_tol, str(stage / "runs"),
+                  progress) for engine, integrator in pairs]
+        found = run_tasks(bisect_pair, tasks, jobs, progress and jobs > 1, f"stability study {base.name}",
+                          lambda t, r: f"{t[2]}/{t[3]}: largest stable dt {r[0]} ({r[2]} runs)")
+        for (engine, integrator), (lo, hi, runs, pair_trials) in zip(pairs, found):
+            trials += pair_trials
             theory = builder.stability_theory(base.parameters, integrator)
             rows.append({"engine": engine, "integrator": integrator, "max_stable_dt": lo, "first_unstable_dt": hi,
                          "theory_dt": theory, "runs": runs,

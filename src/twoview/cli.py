@@ -35,6 +35,7 @@ from .workflows.stability_study import run_stability_study
 from .workflows.table_study import run_table_study
 from .workflows.timestep_study import run_study
 from .workflows.validate import validate
+from .workflows.validate_all import validate_all
 
 EPILOG_RUN = """examples:
   twoview run chain --engine reference -o out/chain-rk4
@@ -329,11 +330,22 @@ def build_parser() -> Parser:
                    "a minute on each engine) instead of 0.5")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
 
-    p = sub.add_parser("validate", help="run a scene's validation cases and write the report",
-                       description="Run the validation cases of validation/<scene>.toml: report.json and a "
-                       "self-contained report.html with figures. Exit code 1 if any check fails.")
+    p = sub.add_parser("validate", help="run a scene's validation cases (or every scene's: all) and write the report",
+                       description="Run the validation cases of validation/<scene>.toml: report.json and a\n"
+                       "self-contained report.html with figures. Exit code 1 if any check fails.\n\n"
+                       "SCENE `all`: every scene that has a case, one after another, each into DIR/<scene>/ (as\n"
+                       "`twoview validate SCENE` writes it); then DIR/index.html (one line per scene), DIR/junit.xml\n"
+                       "(JUnit XML for CI) and DIR/suite.json. A scene that raises an error is recorded (its\n"
+                       "traceback in DIR/<scene>/error.txt) and the others still run. Exit code 0 when every check\n"
+                       "of every scene passed, 1 when any check failed or any scene raised an error, 2 for bad input\n"
+                       "(e.g. an unknown name in --scenes).",
+                       epilog="examples:\n  twoview validate chain -o out/chain-validation\n"
+                       "  twoview validate all --quick -o out/validation\n"
+                       "  twoview validate all --quick --scenes chain,sph-gas -o out/validation",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     _scene_options(p, run_controls=False)
     p.add_argument("--quick", action="store_true", help="the small, fast variant of the cases (where the scene has one)")
+    p.add_argument("--scenes", metavar="A,B", help="with `all`: only these scenes (comma-separated)")
     p.add_argument("-o", "--out", required=True, metavar="DIR")
     return top
 
@@ -576,7 +588,29 @@ def _print_timestep_study(s, out) -> int:
     return 0
 
 
+def _validate_suite(args) -> int:
+    if args.sets:
+        raise InputError("--set applies to one scene's validation; `twoview validate all` runs every case as it is")
+    s = validate_all(args.out, args.scenes, quick=args.quick, progress=not args.quiet)
+    for entry in s["scenes"]:
+        rec = entry["record"]
+        if rec is None:
+            print(f"ERROR {entry['scene']}: {entry['error']} (traceback in {args.out}/{entry['error_file']})")
+        else:
+            for c in rec["checks"]:
+                if not c["passed"]:
+                    print(f"FAILED {entry['scene']} {c['name']}: {c['value']} (passes when {c['condition']})")
+    good = sum(e["verdict"] == "passed" for e in s["scenes"])
+    print(f"validate all: {good} of {s['n_scenes']} scenes passed; {s['n_checks'] - s['n_failed']} of "
+          f"{s['n_checks']} checks passed, {s['n_errors']} scene errors -> {args.out}/index.html, {args.out}/junit.xml")
+    return 0 if s["passed"] else 1
+
+
 def cmd_validate(args) -> int:
+    if args.scene == "all":
+        return _validate_suite(args)
+    if args.scenes is not None:
+        raise InputError("--scenes is for `twoview validate all`")
     r = validate(args.scene, args.out, args.sets, progress=not args.quiet, quick=args.quick)
     if args.quick and not r["quick"]:
         print(f"twoview: note: {r['scene']} has no --quick variant; the full validation ran", file=sys.stderr)

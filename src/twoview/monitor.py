@@ -25,6 +25,7 @@ class Progress:
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.t0 = time.perf_counter()
         self.last_print = self.last_decile = -math.inf  # nothing printed yet
+        self.final_printed = False
 
     def update(self, step: int) -> None:
         if not self.enabled:
@@ -40,10 +41,13 @@ class Progress:
         else:
             # Not a terminal (a log): the final line always, tenths only once a run has taken a while.
             decile = int(10 * frac)
+            if self.final_printed:
+                return  # the final line once, however often an engine reports the last step
             if step >= self.total or (decile > self.last_decile and now > 2.0):
                 self.stream.write(text + "\n")
                 self.stream.flush()
                 self.last_decile = decile
+                self.final_printed = step >= self.total
 
     def done(self) -> None:
         if self.enabled and self.tty:

@@ -75,6 +75,36 @@ def describe(kind: str, expected, tolerance: float, allowance: float) -> str:
     return f"|value - {_fmt(float(expected))}| <= {_fmt(hi - float(expected))}"
 
 
+def relative_deviation(kind: str, value, expected) -> float | None:
+    """|value - expected| / |expected| where the value is compared with an expected value (absolute, relative) that
+    is finite and not zero, else None (a bound or a range is no expected value)."""
+    if kind not in ("absolute", "relative") or not _finite(value) or not _finite(expected) or expected == 0:
+        return None
+    return abs(value - expected) / abs(expected)
+
+
+def band_used(kind: str, value, expected, tolerance: float, allowance: float) -> float | None:
+    """How much of its allowed band a value uses: 0 at the expected value (the middle of a range), 1 at the limit,
+    above 1 outside.  For a bound: value / limit (an upper bound above 0 on a value >= 0) or limit / value (a lower
+    bound above 0); None where no such fraction is defined (a missing value, a bound at or below 0)."""
+    if not _finite(value):
+        return None
+    try:
+        lo, hi = limits(kind, expected, tolerance, allowance)
+    except (TypeError, ValueError, IndexError):
+        return None
+    if not (math.isfinite(lo) or math.isfinite(hi)):
+        return None
+    if kind == "upper":
+        return value / hi if hi > 0 and value >= 0 else None
+    if kind == "lower":
+        return lo / value if lo > 0 and value > 0 else None
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    if not (math.isfinite(mid) and half > 0):
+        return None
+    return abs(value - mid) / half
+
+
 @dataclass
 class Check:
     """One verdict; ``passed`` is computed from the other fields (see :func:`passes`)."""
@@ -111,7 +141,9 @@ class Check:
                 "expected": [plain(e) for e in self.expected] if isinstance(self.expected, (list, tuple))
                 else plain(self.expected),
                 "compare": self.kind, "tolerance": plain(self.tolerance), "allowance": plain(self.allowance),
-                "condition": self.condition, "passed": self.passed, "source": self.source, "note": self.note}
+                "condition": self.condition, "passed": self.passed, "source": self.source, "note": self.note,
+                "relative_deviation": relative_deviation(self.kind, self.value, self.expected),
+                "band_used": band_used(self.kind, self.value, self.expected, self.tolerance, self.allowance)}
 
 
 def report_record(scene: str, checks: list[Check], **extra) -> dict:

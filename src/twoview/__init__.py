@@ -11,15 +11,16 @@ __version__ = "0.1.0"
 import sys as _sys
 import types as _types
 
-from . import errors  # noqa: F401 - tv.errors.InputError and the other kinds
+from . import errors
 from . import scene as _scene_package
 
 # The Python API (twoview.api) is loaded on first use, so that ``import twoview.<module>`` stays cheap.
-__all__ = ["scene", "scenes", "run", "open_run", "compare", "validate", "Run"]
+API = ["scene", "scenes", "run", "open_run", "compare", "validate", "Run"]
+__all__ = [*API, "errors"]  # errors: tv.errors.InputError and the other kinds
 
 
 def __getattr__(name: str):
-    if name in __all__:
+    if name in API:
         from . import api
 
         return getattr(api, name)

@@ -43,7 +43,7 @@ from ...errors import EngineError
 from ...monitor import Progress, check_energy, energy_scale
 from ...rundir import format_thermo_row
 from ...trajio import write_frame
-from .execute import LEPTON_HINT, Execution, _lammps_message, blow_up_advice, c_stdout_silenced
+from .execute import LEPTON_HINT, Execution, _lammps_message, blow_up_advice, c_stdout_silenced, lammps_session
 from .loader import lammps_class
 
 FIX_ID = "twv_rk4"
@@ -333,11 +333,7 @@ def rk4_seconds_per_step(deck, scene, folder: Path, steps: int) -> float:
     ``steps`` steps after the setup."""
     folder = Path(folder)
     deck.write(folder)
-    old = os.getcwd()
-    os.chdir(folder)
-    lmp = None
-    try:
-        lmp = _lammps(log=False)
+    with lammps_session(folder) as lmp:
         lmp.commands_list(driver_setup(deck, None))
         stages = RK4Stages(lmp, scene, deck)
         stages.steps = steps
@@ -351,11 +347,3 @@ def rk4_seconds_per_step(deck, scene, folder: Path, steps: int) -> float:
             raise EngineError(f"the RK4 driver stopped at step {stages.done} of {steps}: "
                               f"{stages.failure or stages.message}")
         return wall / steps
-    except EngineError:
-        raise
-    except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
-        raise EngineError(f"LAMMPS: {_lammps_message(err)}") from None
-    finally:
-        if lmp is not None:
-            lmp.close()
-        os.chdir(old)

@@ -68,10 +68,14 @@ def error_vs_time_figure(path: Path, panels: list[dict], title: str = "") -> Non
 
 def loglog_fit_figure(path: Path, groups: dict, xlabel: str, ylabel: str, slopes: dict | None = None,
                       title: str = "") -> None:
-    """``groups``: label -> (x, y); straight lines are the fits ``slopes`` label -> (slope, intercept)."""
+    """``groups``: label -> (x, y); straight lines are the fits ``slopes`` label -> (slope, intercept).
+    Each group has its own marker and line style, later ones smaller, so that groups with equal values (e.g. two
+    engines with the same Verlet) stay visible one inside the other."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.6, 4.2))
-    for label, (x, y) in groups.items():
+    styles = [("o", "-", 7.0), ("s", "--", 5.0), ("^", ":", 3.5), ("D", "-.", 2.5)]
+    for k, (label, (x, y)) in enumerate(groups.items()):
+        marker, line, size = styles[k % len(styles)]
         x, y = np.asarray(x, float), floor_log(y)
         lbl = label
         if slopes and slopes.get(label):
@@ -79,7 +83,7 @@ def loglog_fit_figure(path: Path, groups: dict, xlabel: str, ylabel: str, slopes
             lbl = f"{label}: slope {s:.3f}"
             xx = np.array([x.min(), x.max()])
             ax.loglog(xx, 10 ** (c + s * np.log10(xx)), "k:", lw=0.8)
-        ax.loglog(x, y, "o-", label=lbl, ms=4)
+        ax.loglog(x, y, marker=marker, ls=line, label=lbl, ms=size, mfc="none" if k % 2 == 0 else None)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:

@@ -243,3 +243,24 @@ def test_energy_warning_level_and_reference_row():
     assert energy_warning(th, from_step=20) is None  # one row: nothing to compare
     # reference row at 15: E -3.8, K 1.4, Phi -5.2, scale max(3.8, 1.4 + 5.2) = 6.6; worst 0.1 / 6.6 = 0.0152
     assert "up to 0.0152 of" in energy_warning(th, from_step=15)
+
+
+def test_overall_estimates_the_time_left_from_the_work_done(monkeypatch):
+    import io
+
+    import twoview.monitor as monitor
+
+    times = [100.0, 100.0, 102.0]  # construction, run 1 starts at once, run 2 after 2 s (then it stays there)
+    monkeypatch.setattr(monitor.time, "perf_counter", lambda: times.pop(0) if len(times) > 1 else times[0])
+    out = io.StringIO()
+    bar = monitor.Overall("validate x", [1, 3], stream=out)
+    bar.start(0, "a")
+    bar.start(1, "b")
+    first, second = out.getvalue().splitlines()
+    assert first.endswith("run 1 of 2: a; the time left is known after the first run")
+    # a quarter of the weight took 2 s: the other three quarters take 3 x 2 = 6 s
+    assert second == "validate x [##--------] run 2 of 2: b; 2.0 s elapsed, about 6.0 s left"
+    silent = io.StringIO()
+    monitor.Overall("validate x", [1, 3], enabled=False, stream=silent).start(0, "a")
+    monitor.Overall("validate x", [5], stream=silent).start(0, "a")  # one run: its own progress line is enough
+    assert silent.getvalue() == ""

@@ -55,6 +55,38 @@ class Progress:
             self.stream.flush()
 
 
+def _clock(s: float) -> str:
+    if s < 60:
+        return f"{s:.1f} s"
+    m, sec = divmod(s, 60)
+    return f"{int(m)} min {sec:02.0f} s" if m < 60 else f"{int(m // 60)} h {int(m % 60):02d} min"
+
+
+class Overall:
+    """A line before each item of a long command (a validation's runs):
+    ``validate chain [####------] run 4 of 12: reference-rk4; 3.2 s elapsed, about 6.1 s left``.
+
+    ``weights``: each item's expected cost (e.g. particles x steps x force evaluations a step); the time left is
+    the time elapsed times the weight still to run over the weight done."""
+
+    def __init__(self, label: str, weights, enabled: bool = True, stream=None):
+        self.label, self.weights = label, [max(float(w), 0.0) for w in weights]
+        self.enabled, self.stream = enabled and len(self.weights) > 1, stream or sys.stderr
+        self.t0 = time.perf_counter()
+
+    def start(self, k: int, name: str) -> None:
+        """Item ``k`` (from 0) named ``name`` starts."""
+        if not self.enabled:
+            return
+        n, elapsed = len(self.weights), time.perf_counter() - self.t0
+        done, left = sum(self.weights[:k]), sum(self.weights[k:])
+        filled = round(10 * done / (done + left)) if done + left > 0 else 0
+        when = (f"{_clock(elapsed)} elapsed, about {_clock(elapsed * left / done)} left" if k and done > 0
+                else "the time left is known after the first run")
+        self.stream.write(f"{self.label} [{'#' * filled}{'-' * (10 - filled)}] run {k + 1} of {n}: {name}; {when}\n")
+        self.stream.flush()
+
+
 def energy_scale(e0: float, ke0: float, pe0: float) -> float:
     """The scale energy jumps are measured against: max(|E0|, |K0| + |Phi0|), or 1 if all vanish."""
     s = max(abs(e0), abs(ke0) + abs(pe0))

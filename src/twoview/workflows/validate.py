@@ -19,6 +19,7 @@ from ..checks.measures import Context, Run
 from ..checks.schema import Case, load_case, quick_case
 from ..engines.lammps.loader import lammps_version
 from ..errors import InputError
+from ..monitor import Overall
 from ..report import headline, render_html
 from ..rundir import staged, versions, write_json
 from ..scene.loader import inputs_dir
@@ -49,8 +50,9 @@ def _run_sets(spec_sets, base_sets, inherit) -> list[str]:
 
 
 def make_runs(case: Case, spec: str, sets: list[str], stage: Path, progress: bool) -> dict[str, Run]:
-    """Every run of the case, in file order, into ``stage/runs/<name>``."""
-    runs = {}
+    """Every run of the case, in file order, into ``stage/runs/<name>``; with ``progress`` a line before each run
+    with the runs done and the time left (:class:`twoview.monitor.Overall`)."""
+    planned = []
     for name, rs in case.runs.items():
         scene_spec = rs.scene or spec
         run_sets = _run_sets(rs.sets, sets, rs.inherit)
@@ -58,7 +60,13 @@ def make_runs(case: Case, spec: str, sets: list[str], stage: Path, progress: boo
         if rs.dt_factor is not None:
             over["dt"] = load_scene(scene_spec, run_sets, {k: v for k, v in over.items() if k != "dt"}).run.dt \
                 * rs.dt_factor
-        scene = load_scene(scene_spec, run_sets, over)
+        planned.append((name, rs, over, load_scene(scene_spec, run_sets, over)))
+    # expected cost: particles x steps x force evaluations a step (RK4: four)
+    weights = [s.particles.n * s.run.steps * (4 if s.run.integrator == "rk4" else 1) for *_, s in planned]
+    overall = Overall(f"validate {case.scene}", weights, progress)
+    runs = {}
+    for k, (name, rs, over, scene) in enumerate(planned):
+        overall.start(k, f"{name} ({rs.engine})")
         folder = stage / "runs" / name.replace(", ", "-").replace("=", "")
         summary = run_scene(scene, folder, rs.engine, ranks=rs.ranks, progress=progress,
                             fixed=("integrator",) if "integrator" in over else ())

@@ -122,3 +122,13 @@ def test_column_command_reports_the_run(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 0 and "front speed none" in r.stdout, r.stderr
     assert json.loads((tmp_path / "c2" / "column.json").read_text())["front_speed_over_sound_speed"] is None
+
+
+def test_lammps_force_error_is_measured_in_the_box_lammps_holds(tmp_path):
+    # After the lateral release LAMMPS's box is open in x: the exact forces must be those of the open box, or the
+    # pairs across the old periodic boundary would count. The lepton expression is exact: rounding only (~1e-14).
+    scene = load_scene("md-column", ["n=200", "width=10", "equilibration=2", "collapse=2"])
+    s = run_scene(scene, tmp_path / "r", "lammps", progress=False)
+    errors = s["potential"]["force_error"]
+    assert s["status"] == "ok" and [e["step"] for e in errors] == [200, 400]  # before and after the release
+    assert all(e["force_max_rel_error"] < 1e-12 and abs(e["energy_rel_error"]) < 1e-12 for e in errors)

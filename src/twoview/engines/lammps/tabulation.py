@@ -8,8 +8,11 @@ reference engine's rate function, evaluated on LAMMPS's own positions.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 
 import numpy as np
+
+from ...scene.model import Box
 
 
 class ExactForceError:
@@ -32,6 +35,11 @@ class ExactForceError:
             self.system = system
 
     def __call__(self, lmp, step: int) -> dict:
+        d = self.scene.dimension
+        periodic = tuple(bool(p) for p in lmp.extract_box()[5][:d])
+        if periodic != tuple(self.scene.box.periodic):  # a lateral release opened an axis of LAMMPS's box
+            box = Box(lo=self.scene.box.lo, hi=self.scene.box.hi, periodic=periodic)
+            return pair_force_error(lmp, dataclasses.replace(self.scene, box=box), step)
         self.warm()
         return pair_force_error(lmp, self.scene, step, self.system)
 

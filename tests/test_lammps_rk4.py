@@ -91,6 +91,123 @@ def test_the_driver_follows_lammps_folding_atoms_into_the_box(tmp_path):
     assert rec["max_position_difference"] / 16.0 <= 1e-11
 
 
+def _column(over_sets, steps, controls=True):
+    """A 200-particle md-column (10 wide, 20 rows: box 10 x 41) with RK4, dumped every 10 steps."""
+    scene = load_scene("md-column", ["n=200", "width=10", *over_sets],
+                       {"integrator": "rk4", "steps": steps, "dump_every": 10, "thermo_every": 7})
+    return scene if controls else dataclasses.replace(scene, controls=())
+
+
+def _both_engines(tmp_path, scene):
+    for engine in ("reference", "lammps"):
+        assert run(scene, tmp_path / engine, engine)["status"] == "ok"
+    return compare_runs(tmp_path / "lammps", tmp_path / "reference")
+
+
+def test_gravity_and_the_mirror_wall_match_the_reference_rk4_step_for_step(tmp_path):
+    # The column without its controls: pair forces, gravity and the mirror wall only, 300 steps (t = 3) of the
+    # 200 particles falling onto the wall from the lattice.  Same integrator, same forces: the engines differ by
+    # rounding (~1e-15 at step 10), which the dense fluid's chaos amplifies about 1e3-fold by t = 3 (measured
+    # 1.4e-11 absolute), below 1e-11 of the box side 10.  The wall's force must reach the callback: without it
+    # the lowest row falls through y = 0 by g t^2 / 2 ~ 2 within t = 3.
+    scene = _column([], 300, controls=False)
+    assert scene.kinds() == ["pair", "gravity", "mirror_wall"]
+    rec, _ = _both_engines(tmp_path, scene)
+    assert rec["n_frames_compared"] == 31
+    assert rec["max_position_difference"] / 10.0 <= 1e-11
+    # LAMMPS's pe holds the energies of fix gravity and fix wall/lepton (fix_modify energy yes): m g y alone is
+    # ~ 200 * 0.5 * 10 = 1000 of the ~ 700 total, so a pe without it would differ by ~1, not by rounding
+    assert rec["max_energy_rel_difference"] <= 1e-12
+
+
+def _open_frames(path) -> list[int]:
+    """The steps whose dump header says x is open (ITEM: BOX BOUNDS ff ...)."""
+    lines = path.read_text().splitlines()
+    return [int(lines[k + 1]) for k, ln in enumerate(lines) if ln == "ITEM: TIMESTEP"
+            and lines[k + 4].startswith("ITEM: BOX BOUNDS ff")]
+
+
+@pytest.mark.parametrize("control", ["rescale", "relax"])
+def test_the_kinetic_control_and_the_release_match_the_reference_rk4_step_for_step(tmp_path, control):
+    # equilibration = 1: the control acts at the end of steps 1..100 and x is released after step 100; 250
+    # steps cross it.  The same control function at the same point of the step, the same release: rounding
+    # only, amplified by the chaos (max |dx| 9e-13 with rescale, 9e-12 with relax, measured), below 1e-11 of the
+    # box side 10.
+    # The lattice is shifted along x by 0.49 (its last column at x = 9.99) and drifts along x at 3 (forces are
+    # translation and Galilean invariant along x): particles keep crossing the periodic boundary before the
+    # release (LAMMPS folds them, the driver's RK4 base follows) and drift out of the former cell after it.
+    scene = _column(["equilibration=1", f"control={control}"], 250)
+    p = scene.particles
+    scene = dataclasses.replace(scene, particles=dataclasses.replace(
+        p, positions=p.positions + [0.49, 0.0], velocities=p.velocities + [3.0, 0.0]))
+    assert scene.control("kinetic_control").until_step == scene.control("lateral_release").at_step == 100
+    rec, _ = _both_engines(tmp_path, scene)
+    assert rec["n_frames_compared"] == 26 and rec["n_thermo_rows_compared"] == 37
+    assert rec["max_position_difference"] / 10.0 <= 1e-11
+    assert rec["max_energy_rel_difference"] <= 1e-12
+    # the release is at step 100 in both: from there on the dump headers say x is open
+    for engine in ("reference", "lammps"):
+        assert _open_frames(tmp_path / engine / "traj.dump") == list(range(100, 251, 10))
+    # and LAMMPS's box is open: the drifting column leaves the former cell [0, 10) (a periodic x folds it back)
+    last = list(iter_frames(tmp_path / "lammps" / "traj.dump"))[-1]
+    assert last.step == 250 and np.sum(last.x[:, 0] >= 10.0) >= 10
+    # the force error LAMMPS's run records at its end is against the exact forces of the open box (lepton: rounding)
+    end = json.loads((tmp_path / "lammps" / "summary.json").read_text())["potential"]["force_error"][-1]
+    assert end["step"] == 250 and end["force_max_rel_error"] < 1e-12
+    th = read_thermo(tmp_path / "lammps")
+    if control == "rescale":
+        # rescaling at the end of every step sets K = N kT = 200 * 0.5 = 100 exactly (to rounding), drift
+        # included, at steps 1..100 (step 0 has the drift's 200 * 9 / 2 = 900 more)
+        assert th["ke"][0] == pytest.approx(1000.0, rel=1e-12)
+        held = (th["step"] >= 1) & (th["step"] <= 100)
+        assert np.max(np.abs(th["ke"][held] - 100.0)) <= 1e-12
+        assert abs(th["ke"][~held][0] - 100.0) > 1e-6  # and lets it go after the release
+    # the commands LAMMPS ran (log.lammps): the forces' fixes and the release, but not LAMMPS's temp fixes (the
+    # driver rescales its own velocities; in.lmp, the Verlet deck, keeps them)
+    log = (tmp_path / "lammps" / "log.lammps").read_text()
+    assert "fix twv_gravity" in log and "fix twv_wall" in log and "change_box all boundary s s p" in log
+    assert "temp/rescale" not in log and "temp/berendsen" not in log
+    assert ("temp/rescale" if control == "rescale" else "temp/berendsen") in (tmp_path / "lammps" / "in.lmp").read_text()
+
+
+def test_the_energy_watch_counts_the_work_of_the_kinetic_control(tmp_path):
+    # A cold column (velocities / 100: K0 = 0.4) held at kT = 20: the first rescale adds N kT = 200 * 20 = 4000,
+    # 6.5 times the energy scale max(|E0|, K0 + |Phi0|) = 610.4, beyond the watch's bound 1.  The reference's
+    # watch follows E - (the energy the control added), which only the integration changes: both engines run
+    # to the end, and both reach K = N kT exactly at step 1.
+    scene = load_scene("md-column", ["n=200", "width=10", "equilibration=0.5", "kT=20"],
+                       {"integrator": "rk4", "steps": 100, "thermo_every": 1})
+    p = scene.particles
+    scene = dataclasses.replace(scene, particles=dataclasses.replace(p, velocities=p.velocities * 0.01))
+    for engine in ("reference", "lammps"):
+        summary = run(scene, tmp_path / engine, engine)
+        assert summary["status"] == "ok", summary["message"]
+        th = read_thermo(tmp_path / engine)
+        assert th["ke"][0] == pytest.approx(0.4, rel=1e-12) and th["ke"][1] == pytest.approx(4000.0, rel=1e-12)
+    rec, _ = compare_runs(tmp_path / "lammps", tmp_path / "reference")
+    assert rec["max_energy_rel_difference"] <= 1e-12
+
+
+@pytest.mark.slow
+def test_the_md_column_report_splits_the_cross_code_difference(tmp_path):
+    # validate md-column --quick (~12 s): the split's parts telescope particle by particle (reference RK4 - LAMMPS
+    # table = code + integrator + tabulation), so by the triangle inequality the total differs from the
+    # integrator part by at most the other two; the code part is roundoff (same integrator, same forces), the
+    # integrator part Verlet's truncation error (~5e-3 in 50 steps, second order in dt)
+    from twoview.workflows.validate import validate
+
+    r = validate("md-column", tmp_path / "v", quick=True, progress=False)
+    assert r["passed"], [c["name"] for c in r["checks"] if not c["passed"]]
+    parts = {row["part"]: row for row in r["error_split"]["rows"]}
+    for t in ("short", "long"):
+        total, integ = parts["total"][t], parts["integrator"][t]
+        assert abs(total - integ) <= parts["code (roundoff)"][t] + parts["tabulation"][t] + 1e-12
+    assert parts["code (roundoff)"]["short"] <= 1e-11 < 1e-4 < parts["integrator"]["short"]
+    split = next(t for t in r["tables"] if t["caption"].startswith("The cross-code difference"))
+    assert split["rows"][-1][0] == "chaos"
+    assert not any("not split" in n for n in r["notes"])
+
+
 def _max_error_against_the_normal_mode(run_dir, scene) -> float:
     """max over frames and particles of |x - x_exact|, x_exact = (i + 1/2) a + u_i(0) cos(w_1 t) (mode 1)."""
     p = scene.parameters
@@ -181,7 +298,6 @@ def test_an_unstable_timestep_is_unstable_at_the_reference_step(tmp_path, capsys
 
 
 @pytest.mark.parametrize("argv,words", [
-    (["run", "md-column"], "no gravity (fix gravity)"),
     (["run", "sph-gas"], "fix sph"),
     (["run", "chain", "--np", "2"], "runs in-process on one rank"),
     (["run", "chain", "--checkpoint-every", "10"], "checkpoints are not available for RK4"),

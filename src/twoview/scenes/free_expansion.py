@@ -352,7 +352,8 @@ def _m_entropy_increase(ctx, runs):
 
 # --- The cross-code difference in its parts ------------------------------------------------------------------
 
-# (part, what the two runs share and what differs, the pair of 50-step runs, the pair of long runs)
+# (part, what the two runs share and what differs, the pair of 50-step runs, the pair of long runs); the parts
+# "total", "tabulation", "integrator" and, last, "code (roundoff)" are what error_split needs of any scene's split
 SPLIT_PARTS = (
     ("total", "reference RK4 (exact formula) against LAMMPS fix nve with the table: the cross-code difference",
      ("short-reference-rk4", "short-lammps-table"), ("reference-rk4", "lammps-table")),
@@ -374,29 +375,33 @@ def _difference_at(ctx, pair, t: float) -> tuple[float, float]:
     return float(s["position_difference"][k]), float(s["frame_time"][k])
 
 
-def error_split(ctx) -> dict | None:
-    """Each part of the cross-code difference at two times: the end of the 50-step runs and the last common frame
-    of the long runs inside the suggested horizon (t = 10, where the differences still grow exponentially, far
-    from saturation); and the chaos, the Lyapunov rate of the code (roundoff) difference.  None when the case
-    lacks the runs."""
-    if not {n for part in SPLIT_PARTS for pair in part[2:] for n in pair} <= set(ctx.runs):
+def error_split(ctx, parts=SPLIT_PARTS, horizon: float | None = None) -> dict | None:
+    """Each part of the cross-code difference at two times: the end of the short runs and the last common frame
+    of the long runs at or before ``horizon`` (default: the free expansion's suggested horizon, t = 10, where the
+    differences still grow exponentially, far from saturation); and the chaos, the Lyapunov rate of the code
+    (roundoff) difference, the last of ``parts`` (its pairs: reference RK4, LAMMPS RK4).  None when the case lacks
+    the runs."""
+    if not {n for part in parts for pair in part[2:] for n in pair} <= set(ctx.runs):
         return None
-    t_short = ctx.runs["short-lammps-rk4"].scene.run.time
-    horizon = BUILDER.suggested_horizon(ctx.runs["lammps-rk4"].scene.parameters)
+    (ref_short, lmp_short), (ref_long, lmp_long) = parts[-1][2:]
+    short_run, long_run = ctx.runs[lmp_short], ctx.runs[lmp_long]
+    t_short = short_run.scene.run.time
+    if horizon is None:
+        horizon = BUILDER.suggested_horizon(long_run.scene.parameters)
     rows, t_long = [], None
-    for name, what, short, long in SPLIT_PARTS:
+    for name, what, short, long in parts:
         d_short, _ = _difference_at(ctx, short, t_short)
         d_long, t_long = _difference_at(ctx, long, horizon)
         rows.append({"part": name, "runs": what, "short": d_short, "long": d_long})
-    code = ctx.compare(ctx.runs["reference-rk4"], ctx.runs["lammps-rk4"])[1]
+    code = ctx.compare(ctx.runs[ref_long], long_run)[1]
     fit = growth_rate(code["frame_time"], code["position_difference"], lo=1e-12)
-    return {"t_short": t_short, "steps_short": ctx.runs["short-lammps-rk4"].scene.run.steps, "t_long": t_long,
-            "rows": rows, "lyapunov": fit, "box": float(ctx.runs["lammps-rk4"].scene.box.lengths[0])}
+    return {"t_short": t_short, "steps_short": short_run.scene.run.steps, "t_long": t_long,
+            "rows": rows, "lyapunov": fit, "box": float(long_run.scene.box.lengths[0])}
 
 
-def add_error_split(ctx, report: ValidationReport) -> None:
+def add_error_split(ctx, report: ValidationReport, parts=SPLIT_PARTS, horizon: float | None = None) -> None:
     """The table of :func:`error_split` (and its numbers in report.json); nothing when the case lacks the runs."""
-    split = error_split(ctx)
+    split = error_split(ctx, parts, horizon)
     if split is None:
         return
     ts, tl, fit = split["t_short"], split["t_long"], split["lyapunov"]
@@ -408,8 +413,8 @@ def add_error_split(ctx, report: ValidationReport) -> None:
                      "", "", f"{math.exp(fit['rate'] * (tl - ts)):.3g}"])
     else:
         rows.append(["chaos", "no exponential growth window of the code difference was found", "", "", ""])
-    parts = {r["part"]: r for r in split["rows"]}
-    biggest = max(("tabulation", "integrator", "code (roundoff)"), key=lambda k: parts[k]["short"])
+    by_part = {r["part"]: r for r in split["rows"]}
+    biggest = max(("tabulation", "integrator", "code (roundoff)"), key=lambda k: by_part[k]["short"])
     report.tables.append({
         "caption": "The cross-code difference split into its parts: max |dx| (largest distance of a particle in "
                    "the two runs, minimum image) at two stated times",
@@ -420,13 +425,13 @@ def add_error_split(ctx, report: ValidationReport) -> None:
                  "LAMMPS table = code + integrator + tabulation, so the total differs from its largest part by at "
                  "most the sum of the others; each source (the table's force error, Verlet's against RK4's "
                  "truncation error, rounding) is amplified by the same chaos. Here the largest part is the "
-                 f"{biggest} (total/{biggest} = {parts['total']['short'] / parts[biggest]['short']:.3g} at t1). The "
+                 f"{biggest} (total/{biggest} = {by_part['total']['short'] / by_part[biggest]['short']:.3g} at t1). The "
                  "code part is the check rk4_on_lammps_equals_reference_rk4: same integrator, same forces, "
                  "differences are roundoff.")})
     report.notes.append(
-        f"Cross-code difference at t = {ts:g}: total {parts['total']['short']:.3g} = tabulation "
-        f"{parts['tabulation']['short']:.3g} / integrator {parts['integrator']['short']:.3g} / code "
-        f"{parts['code (roundoff)']['short']:.3g} (the table below; chaos amplifies each by the Lyapunov factor).")
+        f"Cross-code difference at t = {ts:g}: total {by_part['total']['short']:.3g} = tabulation "
+        f"{by_part['tabulation']['short']:.3g} / integrator {by_part['integrator']['short']:.3g} / code "
+        f"{by_part['code (roundoff)']['short']:.3g} (the table below; chaos amplifies each by the Lyapunov factor).")
     report.extra["error_split"] = split
 
 

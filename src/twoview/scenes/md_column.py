@@ -28,6 +28,7 @@ from ..plotting import comparison_figure, fig9_figure
 from ..scene.builder import Analysis, Built, SceneBuilder, ValidationReport
 from ..scene.model import Box, Gravity, KineticControl, LateralRelease, MirrorWall, PairPotential, Particles
 from ..scene.params import Param
+from .free_expansion import add_error_split
 
 
 def _rows(params):
@@ -90,10 +91,33 @@ class MdColumnBuilder(SceneBuilder):
                                                         "(twoview.analysis.column)"),)
 
     def validation_report(self, ctx) -> ValidationReport:
-        return _report(ctx)
+        report = _report(ctx)
+        add_error_split(ctx, report, SPLIT_PARTS, SPLIT_HORIZON)
+        return report
 
 
 BUILDER = MdColumnBuilder()
+
+# The cross-code difference in its parts (the free-expansion split, twoview.scenes.free_expansion.error_split):
+# (part, what the two runs share and what differs, the pair of 50-step runs, the pair of 1000-step runs)
+SPLIT_PARTS = (
+    ("total", "reference RK4 (exact formula) against LAMMPS fix nve with the table: the cross-code difference",
+     ("short-reference-rk4", "short-lammps-table"), ("split-reference-rk4", "split-lammps-table")),
+    ("total, defaults", "reference RK4 against LAMMPS fix nve exact (each engine's default): integrator and code",
+     ("short-reference-rk4", "short-lammps"), ("split-reference-rk4", "divergence-lammps")),
+    ("tabulation", "LAMMPS table against LAMMPS exact (lepton), same integrator (fix nve)",
+     ("short-lammps", "short-lammps-table"), ("divergence-lammps", "split-lammps-table")),
+    ("integrator", "LAMMPS RK4 (twoview's driver) against LAMMPS fix nve, same LAMMPS forces (exact)",
+     ("short-lammps-rk4", "short-lammps"), ("split-lammps-rk4", "divergence-lammps")),
+    ("code (roundoff)", "reference RK4 against LAMMPS RK4: same integrator, same forces",
+     ("short-reference-rk4", "short-lammps-rk4"), ("split-reference-rk4", "split-lammps-rk4")),
+)
+# t2 of the split.  The largest part is the integrator's: velocity Verlet's global error on the stiff lattice bonds
+# (phi''(1) = 128), ~5e-3 within 50 steps at dt = 0.01 (Verlet against RK4 at t = 0.1: 5.7e-4, 1.4e-4, 3.5e-5
+# at dt = 0.01, 0.005, 0.0025, second order), which chaos (~2 per unit time, the code part's fit) takes to a
+# twentieth of the spacing by t = 1 and to the spacing (saturation) by t ~ 3, while the roundoff and table parts
+# are still ~1e-13 there.  t = 1 shows every part before saturation.
+SPLIT_HORIZON = 1.0
 
 
 def _report(ctx) -> ValidationReport:
@@ -121,11 +145,7 @@ def _report(ctx) -> ValidationReport:
                f"Lattice sound speed {c:.4f} (the paper: about 9); front speed reference {fmt(fr)}, LAMMPS {fmt(fl)}.",
                f"Voids at the end: reference {int(sr['void_count'][-1])}, LAMMPS {int(sl['void_count'][-1])}; "
                f"evaporated: reference {int(sr['evaporated'][-1])}, LAMMPS {int(sl['evaporated'][-1])}.",
-               f"Wall time: reference RK4 {ref.summary['wall_seconds']:.1f} s, LAMMPS {lmp.summary['wall_seconds']:.1f} s.",
-               "The reference/LAMMPS difference is not split into integrator, tabulation and code parts here (the "
-               "free-expansion report does so): RK4 on LAMMPS forces (twoview's driver) integrates bonds and pair "
-               "potentials only, and this column needs gravity, the mirror wall, the kinetic-energy control and the "
-               "lateral release, so no run shares LAMMPS's forces with the reference's RK4."],
+               f"Wall time: reference RK4 {ref.summary['wall_seconds']:.1f} s, LAMMPS {lmp.summary['wall_seconds']:.1f} s."],
         extra={"heights": {"reference": sr["height"], "lammps": sl["height"], "hydrostatic": hydro["height"]},
                "front_speed": {"reference": fr, "lammps": fl}, "lattice_sound_speed": c,
                "void_count_final": {"reference": int(sr["void_count"][-1]), "lammps": int(sl["void_count"][-1])},

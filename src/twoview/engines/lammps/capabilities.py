@@ -6,7 +6,9 @@ form of SPAM with P = rho^3 - rho^2 (eam/alloy), gravity (fix gravity), the
 mirror wall (fix wall/lepton), kinetic-energy control (fix temp/rescale or
 temp/berendsen) and the lateral release (change_box), integrated by fix nve;
 masses per type.  Classic RK4 on LAMMPS forces (twoview.engines.lammps.rk4_driver,
-in-process, one rank): bonds and pair potentials only (:func:`rk4_unsupported`).
+in-process, one rank): bonds, pair potentials, gravity and the mirror wall as forces, the
+kinetic-energy control and the lateral release applied by the driver as the reference engine
+applies them (:func:`rk4_unsupported`).
 
 Smooth particles: exactly when the scene is LAMMPS's own SPH model (Lucy's
 kernel with h the pair cutoff; the continuity equation, or summation density
@@ -136,18 +138,17 @@ def unsupported(scene) -> list[str]:
     return reasons
 
 
-# What the RK4 driver (twoview.engines.lammps.rk4_driver) integrates exactly as the reference engine's rk4_step:
-# forces that depend on the positions alone and that LAMMPS sums in its force evaluation.
-RK4_KINDS = {"harmonic_bonds", "pair"}
-RK4_MISSING = {"gravity": "gravity (fix gravity)", "mirror_wall": "the mirror wall (fix wall/lepton)",
-               "kinetic_control": "the kinetic-energy control (fix temp/rescale, temp/berendsen)",
-               "lateral_release": "the lateral release (change_box)",
-               "eam": "the embedded-atom SPAM forces (eam/alloy)"}
+# What the RK4 driver (twoview.engines.lammps.rk4_driver) integrates exactly as the reference engine's RK4 time
+# loop: forces that depend on the positions alone and that LAMMPS sums in its force evaluation (bonds, pairs,
+# fix gravity and fix wall/lepton before the driver's fix external), and the controls the driver applies itself
+# between steps (the reference's control_kinetic after every step, release_lateral at its step).
+RK4_KINDS = {"harmonic_bonds", "pair", "gravity", "mirror_wall", "kinetic_control", "lateral_release"}
+RK4_MISSING = {"eam": "the embedded-atom SPAM forces (eam/alloy)"}
 
 
 def rk4_unsupported(scene) -> list[str]:
-    """Every reason the RK4 driver cannot run ``scene``: bonds and pair potentials only (molecular dynamics),
-    as the LAMMPS deck writes them; smooth particles and solids integrate with their own LAMMPS fixes."""
+    """Every reason the RK4 driver cannot run ``scene``: molecular dynamics as the LAMMPS deck writes it, except
+    the embedded-atom forces; smooth particles and solids integrate with their own LAMMPS fixes."""
     sph = next((o for o in scene.interactions if o.kind == "spam"), None)
     if sph is not None or any(o.kind == "tlsph" for o in scene.interactions):
         return unsupported(scene)  # their fixes (fix sph, smd/integrate_tlsph) integrate: rk4 is refused there
@@ -156,7 +157,8 @@ def rk4_unsupported(scene) -> list[str]:
     missing = sorted({k for k in scene.kinds() if k in MD_KINDS and k not in RK4_KINDS})
     if missing:
         reasons.insert(0, "the RK4 driver on LAMMPS forces has no " + ", ".join(RK4_MISSING.get(k, k) for k in missing)
-                       + " (it integrates bonds and pair potentials only); use --integrator verlet, or "
+                       + " (it integrates bonds, pair potentials, gravity and the mirror wall, with the "
+                       "kinetic-energy control and the lateral release); use --integrator verlet, or "
                        "--engine reference for rk4")
     return reasons
 

@@ -14,6 +14,15 @@ callback writes the positions of the next stage into LAMMPS's atoms.  One ``run 
   the atom's RK4 base position by the same length.
 * The arithmetic is that of the reference engine's ``rk4_step`` (twoview.engines.reference.steppers), on the
   same (N, d) arrays in id order, so that with the same forces the two differ by the forces' rounding only.
+* Gravity (``fix gravity``) and the mirror wall (``fix wall/lepton``) are forces of the positions: the deck
+  defines their fixes before the driver's fix external, so that (post_force runs in definition order) the
+  callback reads the total force; with ``fix_modify energy yes`` LAMMPS's pe holds their energies.
+* The kinetic-energy control is the reference engine's: its ``control_kinetic`` rescales the driver's
+  velocities at the end of every RK4 step up to ``until_step``, and the energy watch follows E - (the kinetic
+  energy the control added) while it acts, E from then on; the deck's temp/rescale or temp/berendsen fix is
+  left out.  The lateral release splits the run at its step, as the Verlet deck's run phases: LAMMPS's own
+  ``displace_atoms`` and ``change_box``, then the positions of the reference's ``release_lateral`` written into
+  LAMMPS; the next run's setup evaluates the forces in the open box, and RK4 goes on from there.
 
 This costs one LAMMPS force evaluation and one Python call per stage: per evaluation about what a ``fix nve``
 step costs at N = 4096 (0.9 of it, benchmarks/bench_lammps_rk4.py), while on a few particles the Python stage
@@ -45,15 +54,21 @@ from ...rundir import format_thermo_row
 from ...trajio import write_frame
 from .execute import LEPTON_HINT, Execution, _lammps_message, blow_up_advice, c_stdout_silenced, lammps_session
 from .loader import lammps_class
+from ..reference.engine import control_kinetic, release_lateral
+from ..reference.steppers import kinetic_energy
 
 FIX_ID = "twv_rk4"
 STAGES = 4  # force evaluations per RK4 step
+# the deck's lines the driver leaves out: the time integration, the outputs, and the kinetic-energy control
+# (applied by the driver to its own velocities, as the reference engine does)
+DRIVER_DROPS = ("fix twv_nve ", "thermo", "compute twv_temp ", "compute_modify twv_temp ", "fix twv_kin ",
+                "fix_modify twv_kin ", "fix twv_control ")
 
 
 def driver_setup(deck, thermo_every: int | None) -> list[str]:
     """The deck's setup for the driver: no time integration, no LAMMPS outputs, the stages' callback fix, and
     (``thermo_every``: RK4 steps between thermo rows; None: no rows) the energy tallied where rows are due."""
-    out = [ln for ln in deck.bare_setup() if not ln.startswith(("fix twv_nve ", "thermo"))]
+    out = [ln for ln in deck.bare_setup() if not ln.startswith(DRIVER_DROPS)]
     out += [
         'print "twoview RK4 driver: no fix integrates; twoview moves the atoms between force evaluations. '
         'LAMMPS step 4n holds RK4 step n, steps 4n+1..4n+3 its stages."',
@@ -126,6 +141,12 @@ class RK4Stages:
         self.period = np.where(np.array(self.per3[: self.d]), lengths, 0.0)
         self.pe_offset, self.lepton = float(deck.pe_offset), bool(deck.lepton)
         self.v = np.array(p.velocities, dtype=float)
+        self.ke = kinetic_energy(self.v, self.masses)  # as the reference engine has it (after any control)
+        self.box = scene.box
+        self.kin, self.release = scene.control("kinetic_control"), scene.control("lateral_release")
+        self.work = 0.0  # the kinetic energy the control has added: E - work is conserved while it acts
+        self.phase_end = None  # the RK4 step at which the current run command ends (None: at self.steps)
+        self.at_boundary = False  # the run ended at phase_end; the next run's setup call continues from it
         self.x = None  # the RK4 base positions x_n, in LAMMPS's frame (set from LAMMPS at the first call)
         self.tag = self.loc = None
         self.written = None  # the positions last written into LAMMPS, (N, d), id order
@@ -185,6 +206,13 @@ class RK4Stages:
         dt, half = self.dt, 0.5 * self.dt
         if stage == 0:
             self.done = n
+            if n == self.phase_end and n < self.steps and not self.at_boundary:
+                self.at_boundary = True  # the next run's setup evaluates the forces here again (after a release)
+                self._watch(n, float(self.lmp.extract_compute("twv_pe", 0, 0)) + self.pe_offset)
+                return
+            if self.at_boundary:
+                self.at_boundary = False
+                self._new_reference(n)
             self._outputs(n)
             if n >= self.steps or self.stopped:
                 return
@@ -205,6 +233,7 @@ class RK4Stages:
             v_new = self.v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
             if np.all(np.isfinite(v_new)) and np.all(np.isfinite(nxt)):
                 self.x, self.v = nxt, v_new
+                self._control(n + 1)
             else:
                 nxt = np.full_like(nxt, np.nan)
         if not np.all(np.isfinite(nxt)):
@@ -227,22 +256,57 @@ class RK4Stages:
             self._write(self.lmp.numpy.extract_atom("x")[:nlocal], self.pending)
             self.pending = None
 
+    # --- the kinetic-energy control and the lateral release, as the reference engine's time loop -----------
+    def _control(self, n: int) -> None:
+        """End of RK4 step n: the velocities rescaled by the reference's control_kinetic while the control acts."""
+        self.ke = kinetic_energy(self.v, self.masses)
+        if self.kin is not None and n <= self.kin.until_step:
+            ke_before = self.ke
+            self.v, self.ke = control_kinetic(self.v, self.ke, self.kin, len(self.ids), self.dt)
+            self.work += self.ke - ke_before
+
+    def release_box(self, x) -> None:
+        """The lateral release after RK4 step ``release.at_step``: the positions folded into the periodic cell as
+        the reference's release_lateral folds them, written into LAMMPS (whose box is now open in x)."""
+        self.x, self.box = release_lateral(self.x, self.box)
+        self.lo3, self.hi3, self.per3 = self.box.embedded()
+        lengths = (self.hi3 - self.lo3)[: self.d]
+        self.period = np.where(np.array(self.per3[: self.d]), lengths, 0.0)
+        self._write(x, self.x)
+
+    def _new_reference(self, n: int) -> None:
+        """The energy watch's new reference after a phase boundary (the forces were evaluated again)."""
+        if self.th is None:
+            return
+        pe = float(self.lmp.extract_compute("twv_pe", 0, 0)) + self.pe_offset
+        ke = self.ke
+        if self.release is not None and n == self.release.at_step:
+            self.e_ref = (ke + pe - self.work, energy_scale(ke + pe, ke, pe))  # less the released interactions
+        if self.kin is not None and n == self.kin.until_step:
+            self.e_ref = (ke + pe, energy_scale(ke + pe, ke, pe))  # the energy is conserved from here on
+            self.work = 0.0
+
     # --- outputs and the energy watch --------------------------------------------------------------------
+    def _watch(self, n: int, pe: float, row_written: bool = False) -> None:
+        if self.th is None:
+            return
+        ke = self.ke
+        if self.e_ref is None:
+            self.e_ref = (ke + pe, energy_scale(ke + pe, ke, pe))
+        bad = check_energy(n, ke + pe - self.work, *self.e_ref, self.dt)
+        if bad:
+            if "non-finite" in bad and self.lepton:
+                bad = bad.split(": the integration")[0] + ": " + LEPTON_HINT
+            self._unstable(n, bad, row_written=row_written)
+
     def _outputs(self, n: int) -> None:
         if self.th is None:
             return
         last = n == self.steps
         if n % self.t_every == 0 or last:
-            ke = 0.5 * float(np.sum(self.masses[:, None] * self.v * self.v))
             pe = float(self.lmp.extract_compute("twv_pe", 0, 0)) + self.pe_offset
-            self.th.write(format_thermo_row(n, n * self.dt, ke, pe))
-            if self.e_ref is None:
-                self.e_ref = (ke + pe, energy_scale(ke + pe, ke, pe))
-            bad = check_energy(n, ke + pe, *self.e_ref, self.dt)
-            if bad:
-                if "non-finite" in bad and self.lepton:
-                    bad = bad.split(": the integration")[0] + ": " + LEPTON_HINT
-                self._unstable(n, bad, row_written=True)
+            self.th.write(format_thermo_row(n, n * self.dt, self.ke, pe))
+            self._watch(n, pe, row_written=True)
         if n % self.d_every == 0 or last or self.status != "ok":  # and the frame of a bad row
             self._frame(n)
         if self.bar is not None and (n % 16 == 0 or last):
@@ -255,8 +319,7 @@ class RK4Stages:
         if self.status == "ok":
             self.status, self.message = "unstable", message
             if self.th is not None and not row_written and n > self.done:
-                ke = 0.5 * float(np.sum(self.masses[:, None] * self.v * self.v))
-                self.th.write(format_thermo_row(n, n * self.dt, ke, float("nan")))
+                self.th.write(format_thermo_row(n, n * self.dt, self.ke, float("nan")))
         self._stop()
 
 
@@ -295,9 +358,7 @@ def run_rk4(deck, scene, folder: Path, label: str, progress: bool = True, measur
                     t_measure += time.perf_counter() - tm
                 if steps and stages.status == "ok" and stages.failure is None:
                     stages.write_pending()
-                    with held:
-                        lmp.command(f"run {STAGES * steps} pre no post no")
-                    held.release()
+                    _run_phases(lmp, deck, stages, held)
                 status, message = stages.status, stages.message
                 if stages.failure is not None:
                     raise EngineError(f"the RK4 driver's callback failed at {stages.failure}")
@@ -326,6 +387,27 @@ def run_rk4(deck, scene, folder: Path, label: str, progress: bool = True, measur
         os.chdir(old)
     done = stages.done if stages is not None else 0
     return Execution(status, message, STAGES * done + 1, time.perf_counter() - t0 - t_measure, measured or None)
+
+
+def _run_phases(lmp, deck, stages: RK4Stages, held: _HeldSignals) -> None:
+    """The deck's run phases as run commands of 4 steps per RK4 step; between them the driver's own release (the
+    deck's commands without its kinetic-energy fixes, which the driver replaces)."""
+    begin = 0
+    for k, (n, pre) in enumerate(deck.run_phases()):
+        if k:
+            if stages.done != begin or stages.status != "ok" or stages.failure is not None or stages.stopped:
+                return
+            with c_stdout_silenced():
+                lmp.commands_list([c for c in pre if not c.startswith(("unfix twv_kin", "unfix twv_control"))])
+            if stages.release is not None and begin == stages.release.at_step:
+                nlocal = int(lmp.extract_global("nlocal"))
+                stages._order(lmp.numpy.extract_atom("id")[:nlocal], nlocal)
+                stages.release_box(lmp.numpy.extract_atom("x")[:nlocal])
+        begin += n
+        stages.phase_end = begin
+        with held:
+            lmp.command(f"run {STAGES * n} pre {'yes' if k else 'no'} post no")
+        held.release()
 
 
 def rk4_seconds_per_step(deck, scene, folder: Path, steps: int) -> float:

@@ -19,7 +19,7 @@ from concurrent.futures.process import BrokenProcessPool
 from ..errors import EngineError, InputError
 
 
-def check_jobs(jobs: int, oversubscribe: bool = False, tasks: int | None = None) -> int:
+def check_jobs(jobs: int, oversubscribe: bool = False) -> int:
     """``jobs`` if acceptable: at least 1, at most the cores unless ``oversubscribe``."""
     cores = os.cpu_count() or 1
     if jobs < 1:

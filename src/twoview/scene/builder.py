@@ -19,6 +19,7 @@ Hooks
     :meth:`default_time`       the duration when the scene file sets neither time nor steps, default none
     :meth:`default_dt`         the timestep when the scene file sets none (e.g. scaled with resolution), default none
     :meth:`derived_parameters` quantities that follow from the parameters, recorded beside them, default none
+    :meth:`size_estimate`      (particles, neighbours in range) before anything is built, default (n, 30)
     :meth:`observables`        pure function of the scene, the final frame and the thermo columns, default {}
     :meth:`analyses`           run-directory measurements the run workflow makes after the run, default none
     :meth:`suggested_horizon`  the horizon of trajectory-error studies (chaotic scenes), default none
@@ -97,6 +98,14 @@ class SceneBuilder:
     def default_dt(self, params: dict) -> float | None:
         """Timestep used when the scene file sets none. Default: none (the file must say)."""
         return None
+
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """(particles, neighbours of a particle within the interaction range) that :meth:`build` will make, as
+        floats from the parameters alone, computed without allocating (inf when they overflow): the loader checks
+        the memory they need before building.  Default: the parameter ``n`` (else 1) and 30 neighbours; a scene
+        sized by other parameters (a box, a spacing) must override it."""
+        n = params.get("n", 1)
+        return float(n) if isinstance(n, (int, float)) else 1.0, 30.0
 
     def derived_parameters(self, params: dict) -> dict:
         """Quantities that follow from the parameters (e.g. the states a case name stands for), written beside them

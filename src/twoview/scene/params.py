@@ -1,15 +1,20 @@
-"""Typed parameters: declaration, coercion of ``--set`` text, and error messages.
+"""Typed parameters: declaration, the typing rule of values from files, parsing of ``--set`` text, and error
+messages.
 
-Every message names the key and says what is accepted, e.g.
-``dt must be a number greater than 0, got -1``.
+A value from a file (or from Python) is taken as it is typed (:func:`typed_value`: ``n = "8"`` is a string,
+not a number); only ``--set`` text is parsed (:meth:`Param.parse`).  Every message names the key and says what
+is accepted, e.g. ``dt must be a number greater than 0, got -1``.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Any, Callable
+
+import numpy as np
 
 from ..errors import InputError
 
@@ -45,40 +50,10 @@ class Param:
         return words + (" " + " and ".join(bounds) if bounds else "")
 
     def coerce(self, key: str, value: Any) -> Any:
-        """Convert ``value`` (TOML value or ``--set`` text) and validate it."""
+        """Validate a typed value (from a TOML or JSON file, a Python call or a typed CLI flag): the strict rule of
+        :func:`typed_value`, then the bounds, choices and check."""
         fail = InputError(f"{key} must be {self.describe()}, got {value!r}")
-        if self.type is bool:
-            if isinstance(value, bool):
-                out = value
-            elif isinstance(value, str) and value.lower() in ("true", "false", "yes", "no", "1", "0"):
-                out = value.lower() in ("true", "yes", "1")
-            else:
-                raise fail
-        elif self.type is int:
-            if isinstance(value, bool):
-                raise fail
-            if isinstance(value, int):
-                out = value
-            elif isinstance(value, str):
-                try:
-                    out = int(value.strip().replace("_", ""), 10)
-                except ValueError:
-                    raise fail from None
-            else:
-                raise fail
-        elif self.type is float:
-            if isinstance(value, bool):
-                raise fail
-            try:
-                out = float(value)
-            except (TypeError, ValueError):
-                raise fail from None
-            if not math.isfinite(out):
-                raise fail
-        else:
-            if not isinstance(value, str):
-                raise fail
-            out = value
+        out = typed_value(key, value, self.type, accepted=self.describe())
         if self.type in (int, float):
             if (self.gt is not None and not out > self.gt) or (self.ge is not None and not out >= self.ge) \
                     or (self.le is not None and not out <= self.le):
@@ -90,6 +65,61 @@ class Param:
             if msg:
                 raise InputError(f"{key}: {msg}")
         return out
+
+    def parse(self, key: str, text: str) -> Any:
+        """Convert ``--set`` text (``n=8``, ``dt=0.01``, ``atom_sort=true``) to the declared type, then
+        :meth:`coerce` it.  Only text is parsed: a file's ``n = "8"`` goes to :meth:`coerce` and is refused."""
+        fail = InputError(f"{key} must be {self.describe()}, got {text!r}")
+        if self.type is str:
+            return self.coerce(key, text)
+        word = text.strip().replace("_", "")
+        if not word.isascii():  # int() and float() take other scripts' digits
+            raise fail
+        if self.type is bool:
+            if word.lower() not in ("true", "false", "yes", "no", "1", "0"):
+                raise fail
+            return self.coerce(key, word.lower() in ("true", "yes", "1"))
+        try:
+            value = int(word, 10) if self.type is int else float(word)
+        except ValueError:
+            raise fail from None
+        return self.coerce(key, value)
+
+
+KIND_WORDS = {int: "an integer", float: "a number", str: "a string", bool: "true or false"}
+
+
+def typed_value(key: str, value: Any, kind: type, *, accepted: str | None = None, error: type = InputError) -> Any:
+    """The one typing rule for a value read from a file (scene TOML, JSON records) or given from Python.
+
+    ``kind`` int: an integer (``8``; not ``8.5``, ``"8"`` or ``true``); float: a finite integer or float,
+    returned as float (``0.01``, ``1``; not ``"0.01"``, ``true``, ``nan``, ``inf`` or an integer beyond the
+    floats); bool: ``true`` or ``false`` only (not ``1`` or ``"yes"``); str: a string.  NumPy scalars count as
+    the Python numbers they hold.  Anything else raises ``error`` (InputError; a reader of run directories passes
+    ReadError) with one line naming ``key`` and what is accepted (``accepted``, else the kind in words)."""
+    want = accepted or KIND_WORDS[kind]
+    if kind is bool:
+        if isinstance(value, (bool, np.bool_)):
+            return bool(value)
+    elif kind is int:
+        if isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_)):
+            return int(value)
+    elif kind is float:
+        if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)):
+            try:
+                out = float(value)
+            except OverflowError:
+                out = math.inf
+            if math.isfinite(out):
+                return out
+            raise error(f"{key} must be {want} (finite), got {value!r}")
+    elif kind is str:
+        if isinstance(value, str):
+            return value
+    else:
+        raise TypeError(f"typed_value: no rule for {kind!r}")
+    quoted = " (quoted: a string)" if isinstance(value, str) and kind is not str else ""
+    raise error(f"{key} must be {want}, got {value!r}{quoted}")
 
 
 def unknown_key(key: str, accepted: list[str], where: str) -> InputError:

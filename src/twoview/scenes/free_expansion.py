@@ -60,6 +60,10 @@ def sound_speed(params: dict) -> float:
     """Mean-field adiabatic sound speed of the expanded state: c^2 = rho + 2T, rho = rho0/4, T = E/N - rho/2."""
     rho = params["rho0"] / 4.0
     temp = params["energy_per_particle"] - rho / 2.0
+    if not temp > 0:
+        raise InputError(f"energy_per_particle = {params['energy_per_particle']:g} is not above rho0/8 = "
+                         f"{rho / 2:g}, the mean-field Phi/N of the expanded state: its temperature would not be "
+                         "positive; raise energy_per_particle or lower rho0")
     return math.sqrt(rho + 2.0 * temp)
 
 
@@ -120,6 +124,10 @@ class FreeExpansionBuilder(SceneBuilder):
         "sound_traversal_time": "L/c, the box side over the mean-field sound speed at the final state",
     }
     stability_steps = 400
+
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """n particles, pi h^2 rho0 neighbours each in the filled square."""
+        return float(params["n"]), math.pi * params["h"] ** 2 * params["rho0"]
 
     def build(self, params: dict) -> Built:
         x, v, side = lattice_state(params)

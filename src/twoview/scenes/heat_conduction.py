@@ -95,6 +95,10 @@ class HeatConductionBuilder(SceneBuilder):
     parameters = PARAMETERS
     observables_doc = OBSERVABLES
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """nx ny particles at spacing 1, pi h^2 neighbours each."""
+        return float(params["nx"]) * float(params["ny"]), math.pi * params["h"] ** 2
+
     def build(self, params: dict) -> Built:
         nx, ny, h = params["nx"], params["ny"], params["h"]
         for key, side in (("nx", nx), ("ny", ny)):

@@ -118,6 +118,12 @@ class PenetrationBuilder(SceneBuilder):
                 "ball_mass": math.pi * params["ball_radius"] ** 2 * params["ball_density"],
                 "contact_stiffness": params["contact_factor"] * e / math.sqrt(params["spacing"])}
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """The plate's (2 half_width / s)(thickness / s) particles and the ball; pi (h/s)^2 neighbours each."""
+        s = params["spacing"]
+        plate = (2.0 * params["half_width"] / s) * (params["thickness"] / s)
+        return plate + 1.0, math.pi * params["h_over_spacing"] ** 2
+
     def build(self, params: dict) -> Built:
         s, w, t, r = params["spacing"], params["half_width"], params["thickness"], params["ball_radius"]
         plate = square_lattice(-w, w, -t, 0.0, s)

@@ -87,6 +87,13 @@ class ShockTubeBuilder(SceneBuilder):
     parameters = PARAMETERS
     observables_doc = OBSERVABLES
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """(x_max - x_min) / s + 1 columns of ``rows`` particles (the equal-mass layout has fewer), pi (h/s)^2
+        neighbours each."""
+        s = params["spacing"]
+        columns = max(0.0, (params["x_max"] - params["x_min"]) / s) + 1.0
+        return columns * float(params["rows"]), math.pi * params["h_over_spacing"] ** 2
+
     def build(self, params: dict) -> Built:
         s, h, rows = params["spacing"], _h(params), params["rows"]
         k0, k1 = math.ceil(params["x_min"] / s - 1e-9), math.floor(params["x_max"] / s + 1e-9)

@@ -73,6 +73,10 @@ class SolidBlockBuilder(SceneBuilder):
         g = params["youngs"] / (2 * (1 + params["poisson"]))
         return {"p_wave_speed": cp, "shear_wave_speed": cs, "yield_strain": params["yield_stress"] / (2 * g)}
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """(size / s)^2 particles, pi (h/s)^2 neighbours each."""
+        return (params["size"] / params["spacing"]) ** 2, math.pi * params["h_over_spacing"] ** 2
+
     def build(self, params: dict) -> Built:
         half, s = 0.5 * params["size"], params["spacing"]
         if half < 4 * params["width"]:

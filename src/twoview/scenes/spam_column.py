@@ -132,6 +132,11 @@ class SpamColumnBuilder(SceneBuilder):
                 "floor_coefficient": geo["wall"], "bottom_density": (2.0 + math.sqrt(1.0 + 6.0 * params["g"]
                                                                                      * geo["width"])) / 3.0}
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """n particles, pi (h/s)^2 neighbours each at the stress-free spacing s, 1.5 times as many at the floor's
+        density (at most 1.44 at the default g)."""
+        return float(params["n"]), 1.5 * math.pi * params["h_over_spacing"] ** 2
+
     def build(self, params: dict) -> Built:
         if params["equilibration"] + params["collapse"] <= 0:
             raise InputError("equilibration + collapse must be positive: nothing to run")

@@ -78,6 +78,9 @@ class SpamFreeExpansionBuilder(SceneBuilder):
     }
     stability_steps = 400
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        return fe.BUILDER.size_estimate(params)
+
     def build(self, params: dict) -> Built:
         base = fe.BUILDER.build(params)
         m, a, _ = fe.geometry(params)

@@ -53,6 +53,10 @@ class SphGasBuilder(SceneBuilder):
     parameters = PARAMETERS
     observables_doc = OBSERVABLES
 
+    def size_estimate(self, params: dict) -> tuple[float, float]:
+        """n particles at spacing 1, pi h^2 neighbours each."""
+        return float(params["n"]), math.pi * params["h"] ** 2
+
     def build(self, params: dict) -> Built:
         m = math.isqrt(params["n"])
         side = float(m)

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from twoview.engines.lammps.deck import write_deck
+from twoview.engines.lammps.deck_manifest import write_manifest
+
 from twoview.engines.lammps.loader import executable
 from twoview.rundir import drop_repeated_thermo_rows, output_problems, read_thermo
 from twoview.scene.loader import scene_to_toml
@@ -121,8 +123,10 @@ def test_collect_of_a_killed_lmp_says_interrupted(tmp_path):
     scene = load_scene("chain", [], {"integrator": "verlet", "dt": 0.01, "time": 1e5})  # 10^7 steps: never finishes
     deck_dir = tmp_path / "deck"
     deck_dir.mkdir()
-    write_deck(scene).write(deck_dir)
+    deck = write_deck(scene)
+    deck.write(deck_dir)
     (deck_dir / "scene.toml").write_text(scene_to_toml(scene))
+    write_manifest(deck_dir, ["scene.toml", "in.lmp", "data.lmp", *deck.files])
     proc = subprocess.Popen([executable("lmp"), "-in", "in.lmp"], cwd=deck_dir, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     try:

@@ -16,6 +16,8 @@ from pathlib import Path
 from . import __version__
 from .comparison import compare_to_dir
 from .engines.lammps.deck import write_deck
+from .engines.lammps.deck_manifest import write_manifest
+
 from .errors import InputError, TwoviewError
 from .rundir import check_output_dir, staged
 from .scene.loader import scene_to_toml
@@ -170,8 +172,14 @@ def build_parser() -> Parser:
 
     p = sub.add_parser("collect", help="add summary.json to a deck run by bare lmp",
                        description="Make a run directory written by `twoview deck` and run with `lmp -in in.lmp` "
-                       "(or mpiexec) complete, by adding summary.json.")
+                       "(or mpiexec) complete, by adding summary.json. The folder's scene and deck files must be "
+                       "those deck.json records (else exit 2); ranks, threads and wall time are read from "
+                       "log.lammps, and a log of another rank count than --expect-ranks, of several LAMMPS copies, "
+                       "or with LAMMPS's ERROR gives status error (exit 1) with what the log says.")
     p.add_argument("run_dir", metavar="DIR")
+    p.add_argument("--expect-ranks", type=_positive_int, metavar="N",
+                   help="the MPI ranks the deck was launched on (a job's --ntasks): status error unless log.lammps "
+                        "shows one run on N ranks")
 
     p = sub.add_parser("resume", help="continue a stopped run that wrote checkpoints",
                        description="Continue a run started with --checkpoint-every and stopped by Ctrl-C, SIGTERM "
@@ -433,6 +441,7 @@ def cmd_deck(args) -> int:
     with staged(args.out) as stage:
         deck.write(stage)
         (stage / "scene.toml").write_text(scene_to_toml(scene))
+        write_manifest(stage, ["scene.toml", "in.lmp", "data.lmp", *deck.files])
         if job is not None:
             (stage / "job.slurm").write_text(job)
             (stage / "job.slurm").chmod(0o755)
@@ -515,7 +524,7 @@ def _status_exit(s: dict) -> int:
 
 
 def cmd_collect(args) -> int:
-    s = collect(args.run_dir)
+    s = collect(args.run_dir, expect_ranks=args.expect_ranks)
     err = s["energy"]["final_rel_error"]
     print(f"wrote {args.run_dir}/summary.json: status {s['status']}, {s['steps_completed']} of {s['steps']} steps, "
           f"energy error final {'n/a' if err is None else format(err, '.3e')}")

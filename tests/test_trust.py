@@ -14,7 +14,6 @@ import pytest
 
 from twoview.engines.lammps.deck import write_deck
 from twoview.engines.lammps.deck_manifest import write_manifest
-
 from twoview.engines.lammps.loader import executable
 from twoview.rundir import drop_repeated_thermo_rows, output_problems, read_thermo
 from twoview.scene.loader import scene_to_toml
@@ -57,8 +56,10 @@ def test_each_missing_part_is_named(tmp_path):
     assert output_problems(short, 10, 4, 5) == ["thermo.csv ends at step 4 of 10", "traj.dump ends at step 5 of 10"]
     gaps = hand_run(tmp_path / "b", [0, 8, 10], [0, 10])
     assert output_problems(gaps, 10, 4, 5) == [
-        "thermo.csv holds 3 rows at steps other than the 4 expected (every 4 and the last)",
-        "traj.dump holds 2 frames at steps other than the 3 expected (every 5 and the last)"]
+        "thermo.csv holds 3 rows at steps other than the 4 expected (every 4 and the last): step 8 where step 4 "
+        "was expected",
+        "traj.dump holds 2 frames at steps other than the 3 expected (every 5 and the last): step 10 where step 5 "
+        "was expected"]
     cut = hand_run(tmp_path / "c", [0, 4, 8, 10], [0, 5, 10], cut_row=True)
     assert output_problems(cut, 10, 4, 5) == ["the last row of thermo.csv is cut off"]
     empty = hand_run(tmp_path / "d", [], [])

@@ -145,11 +145,12 @@ def staged(path: str | Path, resumable: bool = False, adopt: Path | None = None)
         try:
             yield stage
         except KeyboardInterrupt:
-            if not (resumable and (stage / "resume.json").is_file()):
+            if adopt is None and not (resumable and (stage / "resume.json").is_file()):
                 shutil.rmtree(stage, ignore_errors=True)
             raise
         except BaseException:
-            shutil.rmtree(stage, ignore_errors=True)
+            if adopt is None:  # an adopted stage is a stopped run this process did not make: it stays
+                shutil.rmtree(stage, ignore_errors=True)
             raise
         for pattern in RESUME_FILES:
             for p in stage.glob(pattern):
@@ -273,8 +274,18 @@ def _step_problems(name: str, what: str, got: np.ndarray, want: np.ndarray, ever
         return [f"{name} ends at step {int(got[-1])} of {int(want[-1])}"]
     if not np.array_equal(got, want):
         return [f"{name} holds {got.size} {what} at steps other than the {want.size} expected (every {every} and "
-                "the last)"]
+                f"the last): {_first_wrong_step(got, want)}"]
     return []
+
+
+def _first_wrong_step(got: np.ndarray, want: np.ndarray) -> str:
+    """Where the steps ``got`` first depart from ``want`` (the two differ), in words."""
+    k = next((i for i in range(min(got.size, want.size)) if got[i] != want[i]), min(got.size, want.size))
+    if k >= want.size:
+        return f"step {int(got[k])} follows the last expected step {int(want[-1])}"
+    if k >= got.size:
+        return f"step {int(want[k])} is missing"
+    return f"step {int(got[k])} where step {int(want[k])} was expected"
 
 
 def _tail(path: Path, size: int = 4096) -> str:

@@ -70,11 +70,41 @@ def _pad3(a: np.ndarray) -> np.ndarray:
     return np.hstack([a, np.zeros((a.shape[0], 3 - a.shape[1]))]) if a.shape[1] < 3 else a
 
 
-def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v, extra: dict | None = None) -> None:
+# LAMMPS widens a shrink-wrapped box by this fraction of the box's length at creation on each side (SMALL in
+# src/domain.cpp, applied in Domain::set_initial_box and Domain::reset_box)
+SHRINK_MARGIN = 1.0e-4
+
+
+def shrink_wrapped(lo, hi, periodic, x3: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The box a dump states: ``lo``/``hi`` (3,) on periodic axes; on open axes the extent of the (N, 3)
+    positions ``x3`` widened by :data:`SHRINK_MARGIN` times ``hi - lo``, as LAMMPS's ``boundary s`` sets it
+    (``ss`` in the dump header).  The finite positions count (a blown-up run's last frame may hold others);
+    an axis with none keeps ``lo``/``hi``."""
+    lo, hi = np.array(lo, float), np.array(hi, float)
+    out_lo, out_hi = lo.copy(), hi.copy()
+    for k in range(3):
+        if periodic[k]:
+            continue
+        col = x3[:, k][np.isfinite(x3[:, k])]
+        if col.size:
+            margin = SHRINK_MARGIN * (hi[k] - lo[k])
+            out_lo[k], out_hi[k] = col.min() - margin, col.max() + margin
+    return out_lo, out_hi
+
+
+def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v, extra: dict | None = None,
+                shrink_open: bool = False) -> None:
     """Append one frame.  ``x`` and ``v`` are (N, d) with d <= 3 (missing axes written as 0);
-    ``extra``: further per-particle columns by name (e.g. rho, e of smooth particles), written as d_rho, d_e."""
-    flags = " ".join("pp" if p else "ff" for p in periodic)
+    ``extra``: further per-particle columns by name (e.g. rho, e of smooth particles), written as d_rho, d_e.
+
+    ``shrink_open`` (what the engines write): ``lo``/``hi`` is the scene's box, and an open (non-periodic) axis
+    is written shrink-wrapped around the atoms (:func:`shrink_wrapped`, flags ``ss``) as the LAMMPS decks'
+    ``boundary s`` writes it, so that the stated box holds every atom and readers that shift positions by the
+    box's lo (MDAnalysis) agree between engines.  Without it the box is written as given, ``ff`` on open axes."""
     x3, v3 = _pad3(x), _pad3(v)
+    if shrink_open:
+        lo, hi = shrink_wrapped(lo, hi, periodic, x3)
+    flags = " ".join("pp" if p else ("ss" if shrink_open else "ff") for p in periodic)
     extra = extra or {}
     head = [f"ITEM: TIMESTEP\n{int(step)}\nITEM: NUMBER OF ATOMS\n{len(ids)}\nITEM: BOX BOUNDS {flags}\n"]
     head += [f"{float(lo[k]):.16e} {float(hi[k]):.16e}\n" for k in range(3)]

@@ -313,7 +313,8 @@ class RK4Stages:
             self.bar.update(n)
 
     def _frame(self, n: int) -> None:
-        write_frame(self.dump, n, self.lo3, self.hi3, self.per3, self.ids, self.types, self.x, self.v)
+        write_frame(self.dump, n, self.lo3, self.hi3, self.per3, self.ids, self.types, self.x, self.v,
+                    shrink_open=True)  # open axes shrink-wrapped, as the deck's boundary s dumps them
 
     def _unstable(self, n: int, message: str, row_written: bool = False) -> None:
         if self.status == "ok":

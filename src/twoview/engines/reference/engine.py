@@ -196,7 +196,7 @@ def _time_loop(scene, stage: Path, progress: bool, checkpoint_every: int = 0, re
             if step % d_every == 0 or last or force_out:
                 extra = {"rho": s.rho, "e": s.e} if system.smooth else None
                 write_frame(dump, step, lo3, hi3, per3, p.ids, p.types, wrap(s.x, box.lo, box.lengths, box.periodic),
-                            s.v, extra)
+                            s.v, extra, shrink_open=True)  # open axes as LAMMPS's boundary s states them
 
         def save(step, s, r):
             th.flush()

@@ -81,7 +81,8 @@ def solid_time_loop(scene, stage: Path, progress: bool = True) -> RunResult:
             if step % t_every == 0 or last or force_out:
                 th.write(format_thermo_row(step, step * dt, ke, pe))
             if step % d_every == 0 or last or force_out:
-                write_frame(dump, step, lo3, hi3, per3, p.ids, p.types, system.x, system.v, solid_columns(system))
+                write_frame(dump, step, lo3, hi3, per3, p.ids, p.types, system.x, system.v, solid_columns(system),
+                            shrink_open=True)  # open axes as LAMMPS's boundary s states them
 
         try:
             system.setup()

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from twoview.checks.kinds import Check, band_used, relative_deviation, report_record
-from twoview.report import headline, render_html
-from twoview.suite_report import failure_message, junit_xml, render_index
+from twoview.report import headline, render_html, verdict_sentence
+from twoview.suite_report import failure_message, junit_xml, render_index, scene_time_shares
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source", "track", "wbr"}
@@ -175,6 +175,49 @@ def test_headline_names_the_largest_deviation_and_the_tightest_check():
     assert h["closest_to_limit"] == {"check": "late_failure", "band_used": pytest.approx(9.0, rel=1e-12)}
 
 
+def _sentence(checks) -> str:
+    return verdict_sentence(report_record("x", checks)["checks"])
+
+
+def test_verdict_sentence_says_what_the_checks_are():
+    # shock-tube's shape: equalities and upper bounds that use part of their margin. Margins by arithmetic:
+    # |1.02 - 1| / (0.1 * 1) = 20 %; upper bounds value / bound: 0.30, 0.45, 0.40 of 1
+    checks = [Check("eq_exact", 2.0, 2.0, 0.1, "s", kind="absolute"),
+              Check("eq_close", 1.02, 1.0, 0.1, "s", kind="relative"),
+              *(Check(f"bound{k}", v, 1.0, 0.0, "s", kind="upper") for k, v in enumerate((0.30, 0.45, 0.40)))]
+    assert _sentence(checks) == ("all 5 checks pass: 2 equalities hold to tolerance (1 of them exactly) with at most "
+                                 "20 % of their margin used; 3 upper bounds hold with at most 45 % of their margin "
+                                 "used")
+    # no "equals" where a value is not its expected value, and never a sentence about kinds that are absent
+    assert "exactly" not in _sentence(checks[1:]) and "upper" not in _sentence(checks[:2])
+    # lower bounds (bound / value: 2.5 / 5 = 50 %) and ranges (|3 - 2| / 2 = 50 %) are named as such
+    assert _sentence([Check("lo", 5.0, 2.5, 0.0, "s", kind="lower"),
+                      Check("r", 3.0, [0.0, 4.0], 0.0, "s", kind="range")]) == (
+        "all 2 checks pass: 1 lower bound holds with 50 % of its margin used; 1 value lies in its range with 50 % "
+        "of its margin used")
+    assert _sentence([Check("e", 3.0, 3.0, 0.0, "s"), Check("f", 0.0, 0.0, 0.0, "s")]) == (
+        "all 2 checks pass: 2 equalities hold exactly")
+
+
+def test_verdict_sentence_puts_failures_first_with_how_far_beyond():
+    # an upper bound exceeded by 30 %: value 1.3 / bound 1 = 130 %; an equality without a value
+    checks = [Check("ok", 0.5, 1.0, 0.0, "s", kind="upper"), Check("over", 1.3, 1.0, 0.0, "s", kind="upper"),
+              Check("none", None, 1.0, 0.1, "s")]
+    assert _sentence(checks) == ("2 of 3 checks fail: 1 equality misses its expected value (no finite value); "
+                                 "1 upper bound is exceeded (130 % of its margin used). 1 pass: 1 upper bound holds "
+                                 "with 50 % of its margin used")
+    assert _sentence([]) == "no check was evaluated: no evidence, not passed"
+
+
+def test_page_headline_is_the_verdict_sentence():
+    rec = _record()
+    text = "".join(read_page(render_html(rec, [], [], title="t")).text)
+    # _record: 1 of 4 fails (late_failure, |4.9 - 4| / 0.1 = 900 % of its margin)
+    assert "1 of 4 checks fail: 1 equality misses its expected value (900 % of its margin used)." in text
+    assert "equals it" not in text
+    assert headline(rec)["verdict"] == verdict_sentence(rec["checks"])
+
+
 # --- the suite's outputs ---------------------------------------------------------------------------------------
 
 def _suite():
@@ -231,3 +274,31 @@ def test_index_has_one_line_per_scene_and_parses():
     assert set(page.links) == {"junit.xml", "suite.json", "chain/report.html", "sph-gas/report.html",
                                "md-column/error.txt"}
     assert "RuntimeError: boom &lt;&amp;&gt;" in html_text  # the error's text escaped
+
+
+def test_junit_testcase_times_share_the_scene_time():
+    # a scene of 10 s: run a (4 s) measured by checks 1 and 2, run b (3 s) by check 2 only, evaluations 0.1 s each;
+    # the rest, 10 - (7 + 0.2) = 2.8 s, shared evenly: check 1 gets 0.1 + 2 + 1.4 = 3.5, check 2 0.1 + 2 + 3 + 1.4
+    rec = report_record("s", [Check("one", 1.0, 1.0, 0.1, "src"), Check("two", 1.0, 1.0, 0.1, "src")])
+    rec["checks"][0] |= {"seconds": 0.1, "runs": ["a"]}
+    rec["checks"][1] |= {"seconds": 0.1, "runs": ["a", "b"]}
+    rec["runs"] = [{"name": "a", "wall_seconds": 4.0}, {"name": "b", "wall_seconds": 3.0}]
+    rec["skipped"] = [{"name": "later", "reason": "left out of --quick (full validation only)"}]
+    entry = {"scene": "s", "verdict": "passed", "wall_seconds": 10.0, "report": None, "record": rec}
+    checks, skipped, lone = scene_time_shares(entry)
+    assert checks == [pytest.approx(3.5, rel=1e-12), pytest.approx(6.5, rel=1e-12)] and skipped == [0.0]
+    root = ET.fromstring(junit_xml({"wall_seconds": 11.0, "scenes": [entry]}))
+    times = [float(tc.get("time")) for tc in root.iter("testcase")]
+    assert times == [3.5, 6.5, 0.0]
+    assert sum(times) == pytest.approx(float(root.find("testsuite").get("time")), abs=1e-3)
+    assert float(root.get("time")) == 11.0
+
+
+def test_junit_times_sum_to_each_scene_and_an_error_carries_its_scene_time():
+    root = ET.fromstring(junit_xml(_suite()))
+    # _suite: chain 5.0 s, sph-gas 2.0 s, md-column (error) 0.5 s; the suite 12.0 s
+    for ts in root.findall("testsuite"):
+        total = sum(float(tc.get("time")) for tc in ts.findall("testcase"))
+        assert total == pytest.approx(float(ts.get("time")), abs=2e-3), ts.get("name")
+    assert float(root.find("testsuite[@name='md-column']/testcase").get("time")) == 0.5
+    assert float(root.get("time")) == 12.0

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 from pathlib import Path
 
 # What each comparison kind asks of a value (twoview.checks.kinds), as the group headings say it.
@@ -62,20 +63,115 @@ def format_seconds(s) -> str:
     return f"{int(m)} min {sec:02.0f} s" if m < 60 else f"{int(m // 60)} h {int(m % 60):02d} min"
 
 
+def _capital(text: str) -> str:
+    return text[:1].upper() + text[1:]
+
+
 def _scroll(table: str) -> str:
     return f"<div class='scroll'>{table}</div>"
 
 
 def headline(record: dict) -> dict:
     """The numbers a reader wants first: the largest relative deviation from an expected value and the check
-    closest to (or furthest beyond) its limit, from the checks' ``relative_deviation`` and ``band_used``."""
-    out = {}
+    closest to (or furthest beyond) its limit, from the checks' ``relative_deviation`` and ``band_used``; and
+    ``verdict``, the sentence of :func:`verdict_sentence`."""
+    out = {"verdict": verdict_sentence(record["checks"])}
     for key, field in (("largest_relative_deviation", "relative_deviation"), ("closest_to_limit", "band_used")):
         items = [(c[field], c["name"]) for c in record["checks"] if isinstance(c.get(field), (int, float))]
         if items:
             value, name = max(items)
             out[key] = {"check": name, field: value}
     return out
+
+
+# How a group of checks is named, by comparison kind: (one, several); absolute and relative are both equalities.
+_GROUPS = (("equality", ("absolute", "relative"), ("equality", "equalities")),
+           ("upper", ("upper",), ("upper bound", "upper bounds")),
+           ("lower", ("lower",), ("lower bound", "lower bounds")),
+           ("range", ("range",), ("range", "ranges")))
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.3g} %"
+
+
+def _count(n: int, names: tuple[str, str]) -> str:
+    return f"{n} {names[0] if n == 1 else names[1]}"
+
+
+def _passed_phrase(group: str, checks: list[dict], names) -> str:
+    """What the passed checks of one group show, from their values and margins."""
+    n = len(checks)
+    used = [c["band_used"] for c in checks if isinstance(c.get("band_used"), (int, float))]
+    undefined = n - len(used)
+    if group == "equality":
+        exact = sum(1 for c in checks if c["value"] == c["expected"])
+        if exact == n:
+            return f"{_count(n, names)} hold exactly" if n > 1 else "1 equality holds exactly"
+        text = f"{_count(n, names)} hold to tolerance" if n > 1 else "1 equality holds to tolerance"
+        if exact:
+            text += f" ({exact} of them exactly)"
+    elif group == "range":
+        text = f"{n} values lie in their ranges" if n > 1 else "1 value lies in its range"
+    else:
+        text = f"{_count(n, names)} hold" if n > 1 else f"1 {names[0]} holds"
+    if used:
+        text += (f" with {_pct(used[0])} of its margin used" if n == 1 else
+                 f" with at most {_pct(max(used))} of their margin used")
+    if undefined:
+        text += f" ({undefined} without a defined margin)" if used else " (no margin defined)"
+    return text
+
+
+def _failed_phrase(group: str, checks: list[dict], names) -> str:
+    """What the failed checks of one group show: how far beyond the limit, and how many have no value."""
+    n = len(checks)
+    missing = sum(1 for c in checks if not isinstance(c.get("value"), (int, float)) or isinstance(c["value"], bool)
+                  or not math.isfinite(c["value"]))
+    used = [c["band_used"] for c in checks if isinstance(c.get("band_used"), (int, float))]
+    verb = {"equality": "miss their expected values" if n > 1 else "misses its expected value",
+            "upper": "are exceeded" if n > 1 else "is exceeded",
+            "lower": "are not reached" if n > 1 else "is not reached",
+            "range": "lie outside their ranges" if n > 1 else "lies outside its range"}[group]
+    subject = (f"{n} values" if n > 1 else "1 value") if group == "range" else _count(n, names)
+    text = f"{subject} {verb}"
+    details = []
+    if used:
+        details.append(f"{_pct(used[0])} of its margin used" if n == 1 else f"up to {_pct(max(used))} of their margin used")
+    if missing:
+        details.append("no finite value" if n == 1 else f"{missing} without a finite value")
+    return text + (f" ({', '.join(details)})" if details else "")
+
+
+def verdict_sentence(checks: list[dict]) -> str:
+    """The verdict in one sentence, computed from the checks' kinds, values and margins (``band_used``), e.g.
+    "all 40 checks pass: 8 equalities hold to tolerance with at most 3 % of their margin used; 32 upper bounds hold
+    with at most 45 % of their margin used"; failures first where there are any."""
+    n = len(checks)
+    if not n:
+        return "no check was evaluated: no evidence, not passed"
+    failed_parts, passed_parts = [], []
+    for group, kinds, names in _GROUPS:
+        mine = [c for c in checks if c.get("compare") in kinds]
+        bad = [c for c in mine if not c["passed"]]
+        good = [c for c in mine if c["passed"]]
+        if bad:
+            failed_parts.append(_failed_phrase(group, bad, names))
+        if good:
+            passed_parts.append(_passed_phrase(group, good, names))
+    known = {k for _, kinds, _ in _GROUPS for k in kinds}
+    other = [c for c in checks if c.get("compare") not in known]
+    if any(not c["passed"] for c in other):
+        failed_parts.append(f"{sum(not c['passed'] for c in other)} of another kind fail")
+    if any(c["passed"] for c in other):
+        passed_parts.append(f"{sum(c['passed'] for c in other)} of another kind pass")
+    n_bad = sum(not c["passed"] for c in checks)
+    if not n_bad:
+        return (f"all {n} checks pass: " if n > 1 else "the one check passes: ") + "; ".join(passed_parts)
+    text = f"{n_bad} of {n} checks fail: " + "; ".join(failed_parts)
+    if passed_parts:
+        text += f". {n - n_bad} pass: " + "; ".join(passed_parts)
+    return text
 
 
 def _summary(record: dict) -> str:
@@ -97,11 +193,10 @@ def _summary(record: dict) -> str:
                      + " over the scene's defaults (which the title describes).")
     parts.append("</p>")
     head = record.get("headline") or headline(record)
-    items = []
+    items = [f"<li><b>{e(_capital(verdict_sentence(record['checks'])))}.</b></li>"]
     if "largest_relative_deviation" in head:
         h = head["largest_relative_deviation"]
-        items.append("<li>Every value compared with an expected value equals it.</li>" if h["relative_deviation"] == 0
-                     else f"<li>Largest relative deviation from an expected value: "
+        items.append(f"<li>Largest relative deviation from an expected value: "
                      f"<b>{h['relative_deviation']:.3g}</b> ({e(h['check'])}).</li>")
     if "closest_to_limit" in head:
         h = head["closest_to_limit"]

@@ -9,13 +9,15 @@ Both are pure functions of the suite record that twoview.workflows.validate_all 
 
 junit.xml follows the JUnit XML layout that GitLab, Jenkins and GitHub Actions' JUnit reporters read:
 ``<testsuites>``, one ``<testsuite name=SCENE>`` per scene, one ``<testcase classname=SCENE name=CHECK>`` per
-check; a failed check carries ``<failure>``, a check that was not evaluated ``<skipped>``, and a scene whose
-validation raised an error one ``<testcase>`` with ``<error>``.
+check, its ``time`` its share of the scene's wall time (:func:`scene_time_shares`: the testcases of a scene
+sum to its ``<testsuite time>``); a failed check carries ``<failure>``, a check that was not evaluated
+``<skipped>``, and a scene whose validation raised an error one ``<testcase>`` with ``<error>``.
 """
 
 from __future__ import annotations
 
 import html
+import math
 import re
 import xml.etree.ElementTree as ET
 
@@ -63,6 +65,36 @@ def scene_counts(entry: dict) -> dict:
             "errors": 0, "skipped": skipped}
 
 
+def _number(v) -> float:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else 0.0
+
+
+def scene_time_shares(entry: dict) -> tuple[list[float], list[float], float]:
+    """The scene's wall time shared among its testcases, so that a CI summing them sees the scene's real time:
+    (one per check, one per check not evaluated, the lone ``validation`` testcase of an error or of a case with no
+    check).  A check gets its evaluation time, an equal share of each run it measures (a run measured by three
+    checks gives each a third) and an equal share of the rest (runs no check measures, the figures, the report);
+    a check not evaluated gets nothing."""
+    total = _number(entry.get("wall_seconds"))
+    rec = entry.get("record")
+    if entry.get("verdict") == "error" or rec is None:
+        return [], [], total
+    checks, n_skipped = rec["checks"], len(rec.get("skipped", []))
+    if not checks:
+        return [], [0.0] * n_skipped, total
+    share = [_number(c.get("seconds")) for c in checks]
+    for run in rec.get("runs", []):
+        users = [k for k, c in enumerate(checks) if run.get("name") in c.get("runs", ())]
+        for k in users:
+            share[k] += _number(run.get("wall_seconds")) / len(users)
+    assigned = sum(share)
+    if assigned > total:  # the parts were timed apart from the whole: scale them to it
+        share = [s * total / assigned for s in share]
+    else:
+        share = [s + (total - assigned) / len(checks) for s in share]
+    return share, [0.0] * n_skipped, 0.0
+
+
 def junit_xml(suite: dict) -> str:
     totals = {"tests": 0, "failures": 0, "errors": 0, "skipped": 0}
     root = ET.Element("testsuites", name="twoview validate" + (" --quick" if suite.get("quick") else ""))
@@ -75,23 +107,23 @@ def junit_xml(suite: dict) -> str:
         if suite.get("timestamp"):
             ts.set("timestamp", suite["timestamp"])
         rec = entry.get("record")
+        check_times, skipped_times, lone_time = scene_time_shares(entry)
         if entry["verdict"] == "error" or rec is None:
-            tc = ET.SubElement(ts, "testcase", classname=scene, name="validation", time=f"{entry['wall_seconds']:.3f}")
+            tc = ET.SubElement(ts, "testcase", classname=scene, name="validation", time=f"{lone_time:.3f}")
             err = ET.SubElement(tc, "error", message=_text(entry.get("error", "the validation raised an error")),
                                 type=_text(entry.get("error_type", "error")))
             err.text = _text(entry.get("traceback", ""))
             continue
-        for c in rec["checks"]:
-            tc = ET.SubElement(ts, "testcase", classname=scene, name=_text(c["name"]),
-                               time=f"{float(c.get('seconds', 0.0)):.3f}")
+        for c, seconds in zip(rec["checks"], check_times):
+            tc = ET.SubElement(ts, "testcase", classname=scene, name=_text(c["name"]), time=f"{seconds:.3f}")
             if not c["passed"]:
                 f = ET.SubElement(tc, "failure", message=_text(failure_message(c)), type=_text(c.get("compare", "")))
                 f.text = _text(_check_details(c))
-        for s in rec.get("skipped", []):
-            tc = ET.SubElement(ts, "testcase", classname=scene, name=_text(s["name"]), time="0.000")
+        for s, seconds in zip(rec.get("skipped", []), skipped_times):
+            tc = ET.SubElement(ts, "testcase", classname=scene, name=_text(s["name"]), time=f"{seconds:.3f}")
             ET.SubElement(tc, "skipped", message=_text(s["reason"]))
         if rec["n_checks"] == 0:
-            tc = ET.SubElement(ts, "testcase", classname=scene, name="validation", time="0.000")
+            tc = ET.SubElement(ts, "testcase", classname=scene, name="validation", time=f"{lone_time:.3f}")
             ET.SubElement(tc, "failure", message="no check was evaluated: no evidence, not passed", type="empty")
     for k, v in totals.items():
         root.set(k, str(v))

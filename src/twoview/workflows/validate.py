@@ -98,10 +98,10 @@ def _runs_record(runs: dict[str, Run], stage: Path) -> list[dict]:
     return out
 
 
-def _evaluate_timed(specs, ctx: Context) -> tuple[list[Check], list[str], list[float]]:
+def _evaluate_timed(specs, ctx: Context) -> tuple[list[Check], list[str], list[float], list[list[str]]]:
     """evaluate_checks, with the seconds each check's evaluation took (a measurement that yields several checks
-    shares its time evenly among them)."""
-    checks, skipped, seconds = [], [], []
+    shares its time evenly among them) and the names of the runs each check measures."""
+    checks, skipped, seconds, measured = [], [], [], []
     for spec in specs:
         t0 = time.perf_counter()
         c, s = evaluate_check(spec, ctx)
@@ -109,8 +109,9 @@ def _evaluate_timed(specs, ctx: Context) -> tuple[list[Check], list[str], list[f
         checks += c
         skipped += s
         seconds += [dt / len(c)] * len(c) if c else []  # a check that does not apply yields none
+        measured += [[r.name for r in ctx.select(spec.runs)]] * len(c)
     ctx.checks = checks
-    return checks, skipped, seconds
+    return checks, skipped, seconds, measured
 
 
 @dataclass(frozen=True)
@@ -150,15 +151,16 @@ def validate_into(plan: Plan, folder: Path, progress: bool = True) -> dict:
     (folder / "figures").mkdir()
     runs = make_runs(plan.case, plan.spec, list(plan.sets), folder, progress)
     ctx = Context(runs, plan.case.groups, folder, plan.case)
-    checks, not_applicable, seconds = _evaluate_timed(plan.case.checks, ctx)
+    checks, not_applicable, seconds, measured = _evaluate_timed(plan.case.checks, ctx)
     if plan.left_out:
         not_applicable = [*not_applicable,
                           f"Left out of --quick (full validation only): {', '.join(plan.left_out)}."]
     report = get_builder(plan.builder).validation_report(ctx)
     record = report_record(plan.builder, checks, versions=versions(lammps_version()), quick=plan.quick,
                            case=str(plan.case.path.name), not_applicable=not_applicable, **report.extra)
-    for c, sec in zip(record["checks"], seconds):
+    for c, sec, names in zip(record["checks"], seconds, measured):
         c["seconds"] = sec
+        c["runs"] = names
     record["title"] = plan.title
     effective: dict[str, str] = {}  # a later --set of a key replaces an earlier one (the quick sets the case's)
     for text in plan.sets:

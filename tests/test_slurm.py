@@ -1,9 +1,9 @@
 """`twoview deck --slurm`: the batch script's #SBATCH lines against the options, refusals of bad values, and the
-script itself run here (mpiexec and a stand-in srun), stopped at a wall-time warning and continued."""
+script itself run here (mpiexec and a stand-in srun), stopped at a wall-time warning and continued.  No test
+reaches a real Slurm: every Slurm command on PATH is a stub (slurm_fakes.no_real_slurm) unless a test fakes it."""
 
 import json
 import os
-import shlex
 import shutil
 import signal
 import subprocess
@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from slurm_fakes import as_slurmd_runs, fake_srun, no_real_slurm, run_script, sbatch_lines, write_exe  # noqa: F401
 
 from twoview.cli import main
 from twoview.workflows.check import check_run
@@ -20,26 +21,9 @@ from twoview.workflows.slurm import parse_time_limit
 BIN = Path(sys.executable).parent
 
 
-def sbatch_lines(text: str) -> dict:
-    """{option: value or None} of the script's `#SBATCH --option[=value]` lines, read as sbatch reads them
-    (written independently of the code under test)."""
-    out = {}
-    for line in text.splitlines():
-        if line.startswith("#SBATCH"):
-            word = shlex.split(line[len("#SBATCH"):])[0]
-            assert word.startswith("--"), line
-            key, eq, value = word[2:].partition("=")
-            assert key not in out, f"{key} given twice"
-            out[key] = value if eq else None
-    return out
-
-
 def job(script: Path, env_extra=None, path_dirs=(), cwd="/"):
-    """Run a batch script as sbatch's job would: a clean environment, PATH without srun unless given."""
-    env = {"PATH": os.pathsep.join([*map(str, path_dirs), "/usr/bin", "/bin"]), "HOME": os.environ.get("HOME", "/")}
-    env.update(env_extra or {})
-    return subprocess.Popen(["bash", str(script)], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, stdin=subprocess.DEVNULL)
+    """Run a batch script outside Slurm (bash job.slurm): a clean environment, the stubs' PATH."""
+    return run_script(script, env_extra, path_dirs, cwd=cwd, wait=False)
 
 
 def wait_for(cond, timeout=60.0):
@@ -67,17 +51,20 @@ def test_deck_job_script_holds_the_options(tmp_path, capsys):
     text = (out / "job.slurm").read_text()
     assert subprocess.run(["bash", "-n", str(out / "job.slurm")]).returncode == 0
     assert sbatch_lines(text) == {
-        "job-name": "chain", "ntasks": "3", "cpus-per-task": "2", "time": "1-02:30",
-        "output": "../%x-%j.out", "error": "../%x-%j.err", "signal": "B:USR1@60",
-        "partition": "short,long", "account": "proj_42", "qos": "normal", "mem": "4G", "exclusive": None,
-        "mail-type": "END,FAIL"}
+        "job-name": "chain-deck", "ntasks": "3", "cpus-per-task": "2", "time": "1-02:30",
+        "chdir": os.path.realpath(out), "output": "../%x-%j.out", "error": "../%x-%j.err", "open-mode": "append",
+        "signal": "B:USR1@60", "partition": "short,long", "account": "proj_42", "qos": "normal", "mem": "4G",
+        "exclusive": None, "mail-type": "END,FAIL"}
     body = text.splitlines()
     assert "set -euo pipefail" in body and "export OMP_NUM_THREADS=2" in body
-    assert '    srun --ntasks=3 --cpus-per-task=2 "$LMP" -in in.lmp &' in body
-    assert '    "$MPIEXEC" -np 3 "$LMP" -in in.lmp &' in body
+    assert ('    launch=(srun "--mpi=$mpi" --ntasks=3 --cpus-per-task=2 --kill-on-bad-exit=1 "$LMP" -in in.lmp)'
+            in body and "    mpi=${SLURM_MPI_TYPE:-pmi2}" in body)
+    assert f'    launch=("$(tool {BIN / "mpiexec"} mpiexec)" -np 3 "$LMP" -in in.lmp)' in body
+    assert '"$TWOVIEW" collect . --expect-ranks 3 || collect_status=$?' in body
     assert f"LMP=$(tool {BIN / 'lmp'} lmp)" in body and f"TWOVIEW=$(tool {BIN / 'twoview'} twoview)" in body
     assert "package omp 2" in (out / "in.lmp").read_text()  # the deck the script runs has the threads too
-    assert "sbatch job.slurm" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert f"sbatch {out}/job.slurm" in printed and "srun --mpi=pmi2 --ntasks=3 --cpus-per-task=2" in printed
 
 
 BAD = [
@@ -93,6 +80,20 @@ BAD = [
     (["--slurm-resumable", "--time-limit", "5"], "--slurm-resumable"),
     (["--slurm-resumable", "--checkpoint-every", "100"], "--checkpoint-every"),
     (["--checkpoint-every", "10"], "--checkpoint-every"),
+    # sbatch options that would run something else, move the output or change the environment
+    (["--sbatch", "wrap=id"], "--sbatch wrap"), (["--sbatch", "export=ALL,BASH_ENV=/tmp/x"], "--sbatch export"),
+    (["--sbatch", "output=/tmp/x"], "--sbatch output"), (["--sbatch", "error=/tmp/x"], "--sbatch error"),
+    (["--sbatch", "get-user-env"], "--sbatch get-user-env"), (["--sbatch", "uid=0"], "--sbatch uid"),
+    # prefixes that sbatch's getopt_long takes as the reserved option (sbatch(1): long options may be abbreviated)
+    (["--sbatch", "chdi=/"], "as --chdir"), (["--sbatch", "arr=0-99"], "as --array"),
+    (["--sbatch", "requeu"], "as --requeue"), (["--sbatch", "wra=id"], "as --wrap"),
+    (["--sbatch", "expo=ALL"], "as --export"), (["--sbatch", "outp=x"], "as --output"),
+    (["--sbatch", "job-n=x"], "as --job-name"), (["--sbatch", "ti=10"], "as --time"),
+    # a prefix of a permitted option is refused too: sbatch would read it as whichever option it abbreviates
+    (["--sbatch", "mem-per-c=1G"], "full name"), (["--sbatch", "frobnicate=1"], "not an sbatch option"),
+    # non-ASCII digits (\d would match them, and int() reads them): Arabic-Indic, fullwidth, Devanagari
+    (["--time-limit", "\u0661\u0662"], "--time-limit"), (["--time-limit", "\uff11\uff10"], "--time-limit"),
+    (["--time-limit", "1:\u0969\u0966"], "--time-limit"),
 ]
 
 
@@ -100,7 +101,7 @@ BAD = [
 def test_bad_values_are_refused_with_nothing_written(tmp_path, capsys, extra, option):
     slurm = [] if any(a.startswith("--slurm") for a in extra) or extra[0] == "--checkpoint-every" else ["--slurm"]
     assert main(["deck", "chain", "--steps", "100", *slurm, *extra, "-o", str(tmp_path / "d")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if not ln.startswith("twoview: note: ")]
     assert len(err) == 1 and err[0].startswith("twoview: error: ") and option in err[0], err
     assert list(tmp_path.iterdir()) == []
 
@@ -116,41 +117,33 @@ def test_slurm_options_need_slurm_and_sph_decks_cannot_resume(tmp_path, capsys):
 def test_job_runs_a_tiny_deck_through_mpiexec_and_collects_it(tmp_path):
     deck = tmp_path / "deck"
     assert main(["deck", "chain", "--steps", "100", "--slurm", "-q", "-o", str(deck)]) == 0
-    # As Slurm runs it: a copy of the script elsewhere (slurmd's spool), SLURM_SUBMIT_DIR the deck's folder;
-    # no srun on PATH, so the mpiexec route.
-    spool = tmp_path / "spool"
-    spool.mkdir()
-    shutil.copy(deck / "job.slurm", spool / "slurm_script")
-    p = job(spool / "slurm_script", {"SLURM_SUBMIT_DIR": str(deck)})
+    # outside Slurm (no SLURM_JOB_ID), from another folder: the mpiexec route, in the script's own folder
+    p = job(deck / "job.slurm")
     out, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
+    assert "twoview job: " + str(BIN / "mpiexec") + " -np 1 " in out
     s = json.loads((deck / "summary.json").read_text())
     # the request: 100 steps, every one written (thermo_every 1), LAMMPS's closing line in log.lammps
     assert s["status"] == "ok" and s["steps_completed"] == 100 and s["engine"] == "lammps", s["message"]
     assert check_run(deck)[1] == []  # the folder holds only what the run wrote (and the script)
-    # the script copied out of its folder, without SLURM_SUBMIT_DIR: it cannot know the deck, and says so
+    # the script copied out of its folder and run outside Slurm: it cannot know the deck, and says so
+    spool = tmp_path / "spool"
+    spool.mkdir()
+    shutil.copy(deck / "job.slurm", spool / "slurm_script")
     p = job(spool / "slurm_script")
-    assert p.communicate(timeout=60)[1].startswith("twoview job: submit job.slurm from the folder it is in")
+    assert p.communicate(timeout=60)[1].startswith(f"twoview job: {spool} holds no in.lmp")
     assert p.returncode == 2
 
 
 def test_job_uses_srun_where_there_is_one(tmp_path):
     deck = tmp_path / "deck"
     assert main(["deck", "chain", "--steps", "100", "--np", "2", "--slurm", "-q", "-o", str(deck)]) == 0
-    fake = tmp_path / "bin"
-    fake.mkdir()
-    # a stand-in srun: records its arguments, starts --ntasks ranks with the wheel's mpiexec
-    (fake / "srun").write_text(f"""#!/bin/bash
-echo "$@" > {tmp_path}/srun.args
-n=1; while [[ "$1" == --* ]]; do [[ "$1" == --ntasks=* ]] && n=${{1#--ntasks=}}; shift; done
-exec {BIN / 'mpiexec'} -np "$n" "$@"
-""")
-    (fake / "srun").chmod(0o755)
-    p = job(deck / "job.slurm", path_dirs=[fake])
-    _, err = p.communicate(timeout=120)
-    assert p.returncode == 0, err
-    assert (tmp_path / "srun.args").read_text().split() == ["--ntasks=2", "--cpus-per-task=1", str(BIN / "lmp"),
-                                                             "-in", "in.lmp"]
+    calls = tmp_path / "srun.calls"
+    r = as_slurmd_runs(deck / "job.slurm", tmp_path / "spool", {"FAKE_SRUN_LOG": str(calls)},
+                       [fake_srun(tmp_path / "bin")])
+    assert r.returncode == 0, r.stderr
+    assert calls.read_text().split() == ["--mpi=pmi2", "--ntasks=2", "--cpus-per-task=1", "--kill-on-bad-exit=1",
+                                         str(BIN / "lmp"), "-in", "in.lmp"]
     s = json.loads((deck / "summary.json").read_text())
     assert s["status"] == "ok" and s["steps_completed"] == 100
 
@@ -183,31 +176,31 @@ def test_resumable_job_stops_at_the_warning_requeues_and_continues(tmp_path):
     assert main(["deck", *scene, "--slurm-resumable", "--checkpoint-every", "1000000", "--time-limit", "1:00:00",
                  "-q", "-o", str(deck)]) == 0
     assert sbatch_lines((deck / "job.slurm").read_text()) == {
-        "job-name": "chain", "ntasks": "1", "cpus-per-task": "1", "time": "1:00:00", "output": "../%x-%j.out",
-        "error": "../%x-%j.err", "signal": "B:USR1@60", "requeue": None, "open-mode": "append"}
+        "job-name": "chain-deck", "ntasks": "1", "cpus-per-task": "1", "time": "1:00:00",
+        "chdir": os.path.realpath(deck), "output": "../%x-%j.out", "error": "../%x-%j.err", "signal": "B:USR1@60",
+        "requeue": None, "open-mode": "append"}
     fake = tmp_path / "bin"
     fake.mkdir()
-    (fake / "scontrol").write_text(f'#!/bin/bash\necho "$@" >> {tmp_path}/scontrol.calls\n')
-    (fake / "scontrol").chmod(0o755)
-    env = {"SLURM_JOB_ID": "4242", "SLURM_SUBMIT_DIR": str(deck)}
+    write_exe(fake / "scontrol", f'#!/bin/bash\necho "$@" >> {tmp_path}/scontrol.calls\n')
+    env = {"SLURM_JOB_ID": "4242", "SLURM_SUBMIT_DIR": "/"}
     stages = lambda name: list(deck.glob(f".run.partial-*/{name}"))  # noqa: E731
 
     # 1. warned as soon as the run has started: no checkpoint yet, so not requeued
-    p = job(deck / "job.slurm", env, [fake])
+    p = job(deck / "job.slurm", env, [fake], cwd=deck)
     assert wait_for(lambda: stages("resume.json"))
     p.send_signal(signal.SIGUSR1)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 143 and "no new checkpoint in this job" in err, err
     assert not (tmp_path / "scontrol.calls").exists() and not stages("checkpoint.json")
     # 2. the next start continues it (from step 0), warned after its first checkpoint: stopped, requeued
-    p = job(deck / "job.slurm", env, [fake])
+    p = job(deck / "job.slurm", env, [fake], cwd=deck)
     assert wait_for(lambda: stages("checkpoint.json"))
     p.send_signal(signal.SIGUSR1)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 143 and "requeueing job 4242" in err, err
     assert (tmp_path / "scontrol.calls").read_text() == "requeue 4242\n"
     # 3. the requeued job resumes from that checkpoint to the end
-    p = job(deck / "job.slurm", env, [fake])
+    p = job(deck / "job.slurm", env, [fake], cwd=deck)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 0, err
     s = json.loads((deck / "run" / "summary.json").read_text())

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from slurm_fakes import no_real_slurm, sbatch_lines  # noqa: F401  (no_real_slurm: Slurm's commands are stubs)
 
 from twoview.cli import main
 from twoview.workflows.stability_study import run_stability_study
@@ -97,14 +98,14 @@ def test_slurm_array_tasks_run_by_hand_give_the_direct_numbers(sequential, tmp_p
                  "--time-limit", "30", "--partition", "short", "-o", str(d)]) == 0
     script = (d / "study.slurm").read_text()
     assert subprocess.run(["bash", "-n", str(d / "study.slurm")]).returncode == 0
-    directives = dict(ln[len("#SBATCH --"):].split("=", 1) for ln in script.splitlines() if ln.startswith("#SBATCH"))
     # 2 converged runs + 3 pairs x 2 dts = 8 tasks
-    assert directives == {"job-name": "chain", "ntasks": "1", "cpus-per-task": "1", "time": "30",
-                          "output": "logs/%x-%A_%a.out", "error": "logs/%x-%A_%a.err", "array": "0-7",
-                          "partition": "short"}
+    assert sbatch_lines(script) == {"job-name": "chain-arr", "ntasks": "1", "cpus-per-task": "1", "time": "30",
+                                    "chdir": os.path.realpath(d), "output": "logs/%x-%A_%a.out",
+                                    "error": "logs/%x-%A_%a.err", "open-mode": "append", "array": "0-7",
+                                    "partition": "short"}
     assert sorted(p.name for p in d.iterdir()) == ["logs", "runs", "study-plan.json", "study.slurm"]
     capsys.readouterr()
-    env = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/"), "SLURM_SUBMIT_DIR": str(d)}
+    env = {"PATH": os.environ["PATH"], "HOME": os.environ.get("HOME", "/")}  # outside Slurm: its own folder
     for task in range(8):
         if task == 3:
             continue  # left out: collect must name it
@@ -114,7 +115,7 @@ def test_slurm_array_tasks_run_by_hand_give_the_direct_numbers(sequential, tmp_p
     assert main(["study", "collect", str(d)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "1 of 8 study points are not finished: 3 (reference-rk4-dt0.08) missing" in err[0]
-    assert "sbatch --array=3 study.slurm" in err[0] and not (d / "study.json").exists()
+    assert f"sbatch --array=3 {d}/study.slurm" in err[0] and not (d / "study.json").exists()
     assert main(["-q", "study", "run-point", str(d), "3"]) == 0
     assert main(["study", "run-point", str(d), "8"]) == 2  # no such point
     assert main(["study", "run-point", str(d), "3"]) == 2  # ran already: its run directory is kept

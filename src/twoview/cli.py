@@ -436,7 +436,7 @@ def cmd_deck(args) -> int:
     job = None
     if slurm is not None:
         from .workflows.slurm import deck_job
-        job = deck_job(scene, slurm, ranks=args.np, resumable=args.slurm_resumable,
+        job = deck_job(scene, slurm, args.out, ranks=args.np, resumable=args.slurm_resumable,
                        checkpoint_every=args.checkpoint_every)
     with staged(args.out) as stage:
         deck.write(stage)
@@ -450,9 +450,12 @@ def cmd_deck(args) -> int:
     if job is None:
         print(f"wrote {args.out}/in.lmp and data.lmp; run with:  cd {args.out} && {run}")
     else:
-        what = "runs it with checkpoints into run/ and resumes" if args.slurm_resumable else f"runs {run} and collects"
-        print(f"wrote {args.out}/in.lmp, data.lmp and job.slurm ({what}); submit with:  cd {args.out} && "
-              "sbatch job.slurm")
+        threads = int(scene.lammps.threads or 1)
+        what = ("runs it with checkpoints into run/ and resumes" if args.slurm_resumable else
+                f"runs srun --mpi=pmi2 --ntasks={args.np} --cpus-per-task={threads} lmp -in in.lmp, or {run} outside "
+                f"Slurm, and collects with the {args.np}-rank check")
+        print(f"wrote {args.out}/in.lmp, data.lmp and job.slurm ({what}); submit with:  sbatch {args.out}/job.slurm  "
+              "(from any folder)")
     return 0
 
 
@@ -562,7 +565,7 @@ def cmd_study(args) -> int:
         plan = write_study_array(args.scene, args.sets, args.dt, args.out, slurm, time=args.time)
         k = len(plan["points"])
         print(f"wrote {args.out}/study.slurm: a job array of {k} runs (tasks 0-{k - 1}); submit with:  cd {args.out} "
-              f"&& sbatch study.slurm,  then:  twoview study collect {args.out}")
+              "&& sbatch study.slurm,  then, in that folder:  twoview study collect .")
         return 0
     s = run_study(args.scene, args.sets, args.dt, args.out, time=args.time, progress=not args.quiet,
                   jobs=args.jobs)

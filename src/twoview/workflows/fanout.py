@@ -4,13 +4,17 @@ order they finish in, so that a study's numbers do not depend on N.
 Workers are started with ``spawn`` (a fresh interpreter each): LAMMPS's MPI library, numba's threads and the
 CLI's signal handlers are not carried into them by a fork.  Each task is a module-level function and plain
 arguments.  On Ctrl-C or SIGTERM, or when one task fails, the other workers are ended and the error is raised,
-so the study's staging folder is removed as for a sequential study.
+so the study's staging folder is removed as for a sequential study.  A worker dies with the process that
+started it (Linux's parent-death signal, set as each worker starts), so a study killed with SIGKILL, which
+runs no cleanup, leaves no worker computing on.
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
+import signal
 import sys
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -28,6 +32,20 @@ def check_jobs(jobs: int, oversubscribe: bool = False) -> int:
         raise InputError(f"--jobs {jobs} is more processes than the {cores} cores of this machine; add "
                          "--oversubscribe to run them anyway")
     return jobs
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2)
+
+
+def die_with_parent(parent: int) -> None:
+    """Pool initializer: SIGKILL this worker when the process that started it dies (prctl(2),
+    PR_SET_PDEATHSIG; Linux only, elsewhere nothing), and end it now if that process is gone already."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before the signal was set: the worker was adopted
+        os._exit(1)
 
 
 class _Report:
@@ -60,7 +78,8 @@ def run_tasks(fn, tasks: list, jobs: int = 1, progress: bool = True, what: str =
             report.finished(describe(task, results[-1]))
         return results
     results: list = [None] * len(tasks)
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=multiprocessing.get_context("spawn"),
+                               initializer=die_with_parent, initargs=(os.getpid(),))
     try:
         pending = {pool.submit(fn, *task): k for k, task in enumerate(tasks)}
         while pending:

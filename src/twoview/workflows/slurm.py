@@ -34,29 +34,50 @@ from ..engines.lammps.loader import executable
 from ..errors import EngineUnavailable, InputError
 
 # Slurm's time formats; fields after the first are bounded (minutes and seconds below 60, hours after days
-# below 24)
+# below 24).  [0-9], not \d: \d matches every Unicode digit, which int() reads but sbatch does not.
 _TIME_FORMATS = (
-    (re.compile(r"(\d{1,6})"), ("m",)),
-    (re.compile(r"(\d{1,6}):(\d{1,2})"), ("m", "s")),
-    (re.compile(r"(\d{1,5}):(\d{1,2}):(\d{1,2})"), ("h", "m", "s")),
-    (re.compile(r"(\d{1,4})-(\d{1,2})"), ("d", "h")),
-    (re.compile(r"(\d{1,4})-(\d{1,2}):(\d{1,2})"), ("d", "h", "m")),
-    (re.compile(r"(\d{1,4})-(\d{1,2}):(\d{1,2}):(\d{1,2})"), ("d", "h", "m", "s")),
+    (re.compile(r"([0-9]{1,6})"), ("m",)),
+    (re.compile(r"([0-9]{1,6}):([0-9]{1,2})"), ("m", "s")),
+    (re.compile(r"([0-9]{1,5}):([0-9]{1,2}):([0-9]{1,2})"), ("h", "m", "s")),
+    (re.compile(r"([0-9]{1,4})-([0-9]{1,2})"), ("d", "h")),
+    (re.compile(r"([0-9]{1,4})-([0-9]{1,2}):([0-9]{1,2})"), ("d", "h", "m")),
+    (re.compile(r"([0-9]{1,4})-([0-9]{1,2}):([0-9]{1,2}):([0-9]{1,2})"), ("d", "h", "m", "s")),
 )
 TIME_FORMATS = "MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS"
 _UNIT = {"d": 86400, "h": 3600, "m": 60, "s": 1}
 _BOUND = {"h": 24, "m": 60, "s": 60}
 _WORD = {"h": "hours", "m": "minutes", "s": "seconds"}
 
-_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]{0,63}")  # partitions, accounts, QOS, job names
-_NAME_LIST = re.compile(rf"{_NAME.pattern}(,{_NAME.pattern})*")  # Slurm accepts a list of partitions
-_KEY = re.compile(r"[a-z][a-z0-9-]{0,39}")
-_VALUE = re.compile(r"[A-Za-z0-9_.,:=@%+/-]{1,200}")
-# keys the script sets itself or that have an option of their own
-RESERVED = {"job-name": "the scene's name", "ntasks": "--np", "cpus-per-task": "--threads", "time": "--time-limit",
-            "partition": "--partition", "account": "--account", "qos": "--qos", "signal": "the script's own signal",
-            "array": "the number of study points", "requeue": "--slurm-resumable", "open-mode": "the script",
-            "chdir": "the folder the script is submitted from"}
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.+-]{0,63}", re.ASCII)  # partitions, accounts, QOS, job names
+_NAME_LIST = re.compile(rf"{_NAME.pattern}(,{_NAME.pattern})*", re.ASCII)  # Slurm accepts a list of partitions
+_KEY = re.compile(r"[a-z][a-z0-9-]{0,39}", re.ASCII)
+_VALUE = re.compile(r"[A-Za-z0-9_.,:=@%+/-]{1,200}", re.ASCII)
+# a folder written into #SBATCH --chdir: no spaces or quotes (sbatch splits its lines on them), no % (a filename
+# pattern there)
+_FOLDER = re.compile(r"/[A-Za-z0-9_.,+=@:~/-]{0,3000}", re.ASCII)
+
+# sbatch options that --sbatch passes on: resources, placement, mail and scheduling, nothing that changes what
+# runs, where its output goes or its environment (sbatch(1), Slurm 22.05).  sbatch's parser (getopt_long) takes
+# any unambiguous prefix of a long option as the option itself, so a key must be one of these names exactly.
+ALLOWED = frozenset("""
+    acctg-freq begin cluster-constraint clusters comment constraint contiguous core-spec cores-per-socket cpu-freq
+    cpus-per-gpu deadline delay-boot dependency distribution exclude exclusive gpu-bind gpu-freq gpus gpus-per-node
+    gpus-per-socket gpus-per-task gres gres-flags hint hold kill-on-invalid-dep licenses mail-type mail-user
+    mcs-label mem mem-bind mem-per-cpu mem-per-gpu mincpus network nice no-kill nodelist nodes ntasks-per-core
+    ntasks-per-gpu ntasks-per-node ntasks-per-socket overcommit oversubscribe priority profile propagate
+    reservation sockets-per-node spread-job switches thread-spec threads-per-core time-min tmp use-min-nodes
+    wait-all-nodes wckey""".split())
+# options the script sets itself, or that have an option of their own, or that would run something else, send
+# the output elsewhere or change the job's environment
+RESERVED = {"job-name": "the deck's or study's folder name", "ntasks": "--np", "cpus-per-task": "--threads",
+            "time": "--time-limit", "partition": "--partition", "account": "--account", "qos": "--qos",
+            "signal": "the script's own signal", "array": "the number of study points",
+            "requeue": "the script", "no-requeue": "the script", "open-mode": "the script",
+            "chdir": "the script (the folder it was written in)", "output": "the script", "error": "the script",
+            "input": "the script", "wrap": "the script (it would replace the job)",
+            "export": "the script (the job's environment)", "export-file": "the script (the job's environment)",
+            "get-user-env": "the script (the job's environment)", "uid": "the script", "gid": "the script",
+            "container": "the script", "batch": "the script", "nodefile": "the script"}
 SIGNAL_LEAD = 60  # seconds before the wall-time limit that Slurm sends the batch shell SIGUSR1
 MIN_RESUMABLE_SECONDS = 600  # a shorter limit leaves too little between the start and the warning signal
 
@@ -111,6 +132,8 @@ def slurm_request(time_limit=None, partition=None, account=None, qos=None, sbatc
                              "--sbatch mem=4G or --sbatch exclusive")
         if key in RESERVED:
             raise InputError(f"--sbatch {key}: set by {RESERVED[key]}, not through --sbatch")
+        if key not in ALLOWED:
+            raise InputError(_unknown_option(key))
         if key in seen:
             raise InputError(f"--sbatch {key} is given twice")
         if eq and not _VALUE.fullmatch(value):
@@ -125,6 +148,37 @@ def slurm_request(time_limit=None, partition=None, account=None, qos=None, sbatc
         qos=check_name(qos, "--qos") if qos is not None else None, extra=tuple(extra))
 
 
+def _unknown_option(key: str) -> str:
+    """The refusal of an --sbatch key outside the allow-list; sbatch would read a prefix as the full option."""
+    longer = sorted(name for name in {*RESERVED, *ALLOWED} if name.startswith(key))
+    reserved = [name for name in longer if name in RESERVED]
+    if reserved:
+        return (f"--sbatch {key}: sbatch reads it as --{reserved[0]}, which is set by {RESERVED[reserved[0]]}, "
+                "not through --sbatch")
+    if longer:
+        return f"--sbatch {key}: give the option's full name ({', '.join('--' + n for n in longer)})"
+    return (f"--sbatch {key} is not an sbatch option that twoview passes on (resources, placement, mail and "
+            "scheduling options are, e.g. mem, exclusive, constraint, gres, mail-type, dependency)")
+
+
+def job_name(*parts: str) -> str:
+    """A job name from the scene and the folder: Slurm's job-name characters only, at most 64 of them."""
+    words = [re.sub(r"[^A-Za-z0-9_.+-]", "_", p, flags=re.ASCII) for p in parts if p]
+    if len(words) == 2 and words[0] in words[1]:  # the folder named after the scene says both
+        words = words[1:]
+    name = "-".join(words).lstrip(".+-") or "twoview"
+    return name[:64]
+
+
+def job_folder(folder) -> str:
+    """The absolute folder a script is written in, for its #SBATCH --chdir; InputError if sbatch cannot hold it."""
+    text = str(Path(folder).resolve())
+    if not _FOLDER.fullmatch(text):
+        raise InputError(f"the folder {text!r} cannot be written into a batch script (#SBATCH --chdir): use a path "
+                         "of letters, digits and _ . , + = @ : ~ - / (no spaces, quotes or %)")
+    return text
+
+
 def signal_lead(req: SlurmRequest) -> int:
     """Seconds before the limit for the warning signal: SIGNAL_LEAD, less for short limits (a tenth of them)."""
     if req.time_seconds is None:
@@ -132,14 +186,14 @@ def signal_lead(req: SlurmRequest) -> int:
     return max(1, min(SIGNAL_LEAD, req.time_seconds // 10))
 
 
-def _directives(req: SlurmRequest, job_name: str, ntasks: int, cpus: int, output: str, error: str,
+def _directives(req: SlurmRequest, name: str, ntasks: int, cpus: int, folder: str, output: str, error: str,
                 more=()) -> list[str]:
-    opts = [("job-name", check_name(job_name, "the job name")), ("ntasks", str(int(ntasks))),
+    """#SBATCH lines; ``folder`` (absolute) is the job's working folder, the outputs are relative to it."""
+    opts = [("job-name", check_name(name, "the job name")), ("ntasks", str(int(ntasks))),
             ("cpus-per-task", str(int(cpus)))]
     if req.time_limit is not None:
         opts.append(("time", req.time_limit))
-    keys = {k for k, _ in req.extra}
-    opts += [(k, v) for k, v in (("output", output), ("error", error)) if k not in keys]
+    opts += [("chdir", folder), ("output", output), ("error", error), ("open-mode", "append")]
     opts += list(more)
     opts += [(k, v) for k, v in (("partition", req.partition), ("account", req.account), ("qos", req.qos)) if v]
     opts += list(req.extra)
@@ -157,20 +211,21 @@ def _tool(name: str) -> str:
         return name
 
 
-def _preamble(marker: str, hint: str) -> list[str]:
-    """set -euo pipefail, the change to the script's folder and ``tool``: a recorded path, else PATH."""
+def _preamble(marker: str, script: str) -> list[str]:
+    """set -euo pipefail, the change to the job's folder and ``tool``: a recorded path, else PATH."""
+    hint = (f"twoview job: $here holds no {marker}: submit the {script} of a twoview folder (sbatch DIR/{script}); "
+            f"after moving the folder, sbatch --chdir=NEWDIR NEWDIR/{script}")
     return [
         "set -euo pipefail",
         "",
-        "# the folder of this script: where sbatch was run (Slurm runs a copy of the script), else the script's own",
-        f"if [ -n \"${{SLURM_SUBMIT_DIR:-}}\" ] && [ -f \"$SLURM_SUBMIT_DIR/{marker}\" ]; then",
-        "    cd \"$SLURM_SUBMIT_DIR\"",
-        f"elif [ -f \"$(dirname \"${{BASH_SOURCE[0]}}\")/{marker}\" ]; then",
-        "    cd \"$(dirname \"${BASH_SOURCE[0]}\")\"",
-        "else",
-        f"    echo {shlex.quote('twoview job: ' + hint)} >&2",
+        "# the job's folder: under Slurm the working folder (#SBATCH --chdir above, or sbatch --chdir=DIR), since",
+        "# slurmd runs a copy of this script; outside Slurm (bash job.slurm) the folder this script is in",
+        "if [ -n \"${SLURM_JOB_ID:-}\" ]; then here=$PWD; else here=$(cd \"$(dirname \"${BASH_SOURCE[0]}\")\" && pwd); fi",
+        f"if [ ! -f \"$here/{marker}\" ]; then",
+        f"    echo \"{hint}\" >&2",
         "    exit 2",
         "fi",
+        "cd \"$here\"",
         "",
         "# the executable recorded when the script was written, else the first on PATH",
         "tool() {",
@@ -186,43 +241,106 @@ _WAIT = ["child_status=0",
          "wait \"$child\" || child_status=$?",
          "while kill -0 \"$child\" 2>/dev/null; do child_status=0; wait \"$child\" || child_status=$?; done"]
 
+# the status of summary.json, empty when it is not a JSON object with a status string
+_READ_STATUS = ('import json\ntry:\n    s = json.load(open("summary.json"))\nexcept Exception:\n    s = None\n'
+                'print(s["status"] if isinstance(s, dict) and isinstance(s.get("status"), str) else "")')
 
-def deck_job_script(job_name: str, req: SlurmRequest, ranks: int = 1, threads: int = 1) -> str:
-    """``job.slurm`` of a bare-``lmp`` deck: srun (or mpiexec) lmp -in in.lmp, then twoview collect ."""
+# what LAMMPS and `twoview collect` write in a deck's folder: removed before a deck runs again from step 0
+RUN_OUTPUTS = ("summary.json", "thermo.csv", "traj.dump", "control.csv", "log.lammps")
+
+
+def deck_job_script(name: str, req: SlurmRequest, folder: str, ranks: int = 1, threads: int = 1) -> str:
+    """``job.slurm`` of a bare-``lmp`` deck: srun --mpi=pmi2 (or mpiexec) lmp -in in.lmp, then twoview collect .
+    with the rank count checked."""
     lead = signal_lead(req)
+    n, t = int(ranks), int(threads)
+    python = shlex.quote(sys.executable)
     lines = ["#!/bin/bash",
-             *_directives(req, job_name, ranks, threads, "../%x-%j.out", "../%x-%j.err",
+             *_directives(req, name, n, t, folder, "../%x-%j.out", "../%x-%j.err",
                           [("signal", f"B:USR1@{lead}")]),
              "#",
-             f"# twoview deck job for scene {job_name}: submit from this folder with  sbatch job.slurm",
-             "# (or run it with  bash job.slurm  outside Slurm).  A bare lmp deck writes no restart files: at the",
-             "# wall-time warning (SIGUSR1) LAMMPS is stopped and the run directory is collected as interrupted.",
+             f"# twoview deck job {name}: sbatch job.slurm (from any folder: sbatch {folder}/job.slurm), or",
+             "# bash job.slurm outside Slurm.  A bare lmp deck writes no restart files: at the wall-time warning",
+             "# (SIGUSR1) LAMMPS is stopped and the run directory is collected as interrupted; a job started again",
+             "# (scontrol requeue, sbatch once more) keeps a finished run and runs an unfinished one from step 0.",
              "",
-             *_preamble("in.lmp", "submit job.slurm from the folder it is in: cd DIR && sbatch job.slurm"),
+             *_preamble("in.lmp", "job.slurm"),
              f"LMP=$(tool {shlex.quote(_tool('lmp'))} lmp)",
-             f"export OMP_NUM_THREADS={int(threads)}",
+             f"export OMP_NUM_THREADS={t}",
+             f"READ_STATUS={shlex.quote(_READ_STATUS)}",
              "",
+             "# a finished run (status ok or unstable) is kept and verified; what an unfinished attempt wrote goes",
+             "status=''",
+             "if [ -f summary.json ]; then",
+             f"    PYTHON=$(tool {python} python3)",
+             "    status=$(\"$PYTHON\" -c \"$READ_STATUS\" 2>/dev/null || true)",
+             "fi",
+             "case \"$status\" in ok|unstable)",
+             "    echo \"twoview job: the run in $here is finished already (status $status); verifying it\"",
+             "    exec \"$TWOVIEW\" check . ;;",
+             "esac",
+             "stale=()",
+             f"for f in {' '.join(RUN_OUTPUTS)}; do if [ -e \"$f\" ]; then stale+=(\"$f\"); fi; done",
+             "if [ \"${#stale[@]}\" -gt 0 ]; then",
+             "    echo \"twoview job: an earlier attempt left ${stale[*]} without a finished run: removed; the deck "
+             "runs from step 0\" >&2",
+             "    rm -f -- \"${stale[@]}\"",
+             "fi",
+             "",
+             "# srun --mpi=pmi2: the wheel's MPICH speaks PMI-1/PMI-2 only; under Slurm's default MpiDefault=none a",
+             "# bare srun starts N separate 1-rank copies of LAMMPS.  SLURM_MPI_TYPE, where set, is the user's choice.",
+             "# --kill-on-bad-exit: a rank that fails (MPI_Init) ends the step, instead of the others waiting for it.",
+             "if [ -n \"${SLURM_JOB_ID:-}\" ] && command -v srun >/dev/null 2>&1; then",
+             "    mpi=${SLURM_MPI_TYPE:-pmi2}",
+             "    if [ \"$mpi\" != pmi2 ]; then",
+             "        echo \"twoview job: SLURM_MPI_TYPE=$mpi: the MPI of the lammps wheel speaks PMI-1/PMI-2 only "
+             "(srun --mpi=pmi2); unset SLURM_MPI_TYPE if LAMMPS fails to start\" >&2",
+             "    fi",
+             f"    launch=(srun \"--mpi=$mpi\" --ntasks={n} --cpus-per-task={t} --kill-on-bad-exit=1 \"$LMP\" -in in.lmp)",
+             "    # MPICH names its shared-memory segment after the job and step ids, and a rank killed in an earlier",
+             "    # attempt of this job (scontrol requeue) leaves it behind: MPI_Init then fails on the stale one.  A",
+             "    # restarted job therefore runs LAMMPS as a step number no earlier attempt used.",
+             "    for ((k = 0; k < ${SLURM_RESTART_COUNT:-0}; k++)); do srun --ntasks=1 --cpus-per-task=1 true; done",
+             "else",
+             f"    launch=(\"$(tool {shlex.quote(_tool('mpiexec'))} mpiexec)\" -np {n} \"$LMP\" -in in.lmp)",
+             "fi",
+             "echo \"twoview job: ${launch[*]}\"",
+             "errors=$(mktemp \"${TMPDIR:-/tmp}/twoview-job.XXXXXX\")",
+             "trap 'rm -f \"$errors\"' EXIT",
+             "stopped=0",
              "stop_lammps() {",
+             "    stopped=1",
              "    echo \"twoview job: $1: stopping LAMMPS; the run directory is collected as interrupted\" >&2",
              "    kill -TERM \"$child\" 2>/dev/null || true",
              "}",
              "trap 'stop_lammps \"wall-time limit near (SIGUSR1)\"' USR1",
              "trap 'stop_lammps \"terminated (SIGTERM)\"' TERM",
-             "if command -v srun >/dev/null 2>&1; then",
-             f"    srun --ntasks={int(ranks)} --cpus-per-task={int(threads)} \"$LMP\" -in in.lmp &",
-             "else",
-             f"    MPIEXEC=$(tool {shlex.quote(_tool('mpiexec'))} mpiexec)",
-             f"    \"$MPIEXEC\" -np {int(ranks)} \"$LMP\" -in in.lmp &",
-             "fi",
+             "\"${launch[@]}\" 2>\"$errors\" &",
              "child=$!",
              *_WAIT,
              "trap '' USR1 TERM",
+             "cat \"$errors\" >&2",
              "",
-             "# summary.json: the status says what the run did (ok only when every step ran, every output complete)",
+             "# LAMMPS's own failure: its exit status and last ERROR line (log.lammps), else the last error line on",
+             "# stderr (an MPI that cannot start writes no log: MPICH's 'Fatal error', srun's 'error:')",
+             "failure=''",
+             "if [ \"$child_status\" -ne 0 ] && [ \"$stopped\" = 0 ]; then",
+             "    last=$(grep -h '^ERROR' log.lammps 2>/dev/null | tail -n 1 || true)",
+             "    if [ -z \"$last\" ]; then last=$(grep -E 'ERROR|Fatal error|error:' \"$errors\" | tail -n 1 || true); fi",
+             "    if [ -z \"$last\" ]; then last=$(grep -v '^[[:space:]]*$' \"$errors\" | tail -n 1 || true); fi",
+             "    failure=\"LAMMPS (${launch[*]}) exited with status $child_status${last:+: $last}\"",
+             "fi",
+             "if [ -n \"$failure\" ] && [ ! -f thermo.csv ]; then",
+             "    echo \"twoview job: $failure; it wrote no thermo.csv, so there is nothing to collect\" >&2",
+             "    exit \"$child_status\"",
+             "fi",
+             "",
+             f"# summary.json: the status says what the run did; collect checks that LAMMPS ran as one {n}-rank run",
              "collect_status=0",
-             "\"$TWOVIEW\" collect . || collect_status=$?",
-             "if [ \"$collect_status\" -eq 0 ] && [ \"$child_status\" -ne 0 ]; then",
-             "    echo \"twoview job: LAMMPS exited with status $child_status\" >&2",
+             f"\"$TWOVIEW\" collect . --expect-ranks {n} || collect_status=$?",
+             "if [ -n \"$failure\" ]; then",
+             "    echo \"twoview job: $failure\" >&2",
+             "    if [ \"$collect_status\" -ne 0 ]; then exit \"$collect_status\"; fi",
              "    exit \"$child_status\"",
              "fi",
              "exit \"$collect_status\"",
@@ -230,22 +348,22 @@ def deck_job_script(job_name: str, req: SlurmRequest, ranks: int = 1, threads: i
     return "\n".join(lines)
 
 
-def resumable_job_script(job_name: str, req: SlurmRequest, checkpoint_every: int, threads: int = 1) -> str:
+def resumable_job_script(name: str, req: SlurmRequest, folder: str, checkpoint_every: int, threads: int = 1) -> str:
     """``job.slurm`` that runs the deck's scene in-process with checkpoints into ``run/`` and continues it after a
     wall-time limit: at SIGUSR1 the run stops at its last checkpoint and the job requeues itself."""
     lead = signal_lead(req)
     run = ["\"$TWOVIEW\"", "run", "scene.toml", "--engine", "lammps", "--checkpoint-every", str(int(checkpoint_every)),
            "-o", "run"]
     lines = ["#!/bin/bash",
-             *_directives(req, job_name, 1, threads, "../%x-%j.out", "../%x-%j.err",
-                          [("signal", f"B:USR1@{lead}"), ("requeue", None), ("open-mode", "append")]),
+             *_directives(req, name, 1, threads, folder, "../%x-%j.out", "../%x-%j.err",
+                          [("signal", f"B:USR1@{lead}"), ("requeue", None)]),
              "#",
-             f"# twoview resumable job for scene {job_name}: submit from this folder with  sbatch job.slurm.",
+             f"# twoview resumable job {name}: sbatch job.slurm (from any folder: sbatch {folder}/job.slurm).",
              f"# Runs the scene in-process with a checkpoint every {int(checkpoint_every)} steps into run/; at the",
              "# wall-time warning (SIGUSR1) it stops at the last checkpoint and requeues itself, and the next start",
              "# continues with  twoview resume run.",
              "",
-             *_preamble("scene.toml", "submit job.slurm from the folder it is in: cd DIR && sbatch job.slurm"),
+             *_preamble("scene.toml", "job.slurm"),
              f"export OMP_NUM_THREADS={int(threads)}",
              "",
              "if [ -f run/summary.json ]; then",
@@ -283,33 +401,48 @@ def resumable_job_script(job_name: str, req: SlurmRequest, checkpoint_every: int
     return "\n".join(lines)
 
 
-def array_script(job_name: str, req: SlurmRequest, n_tasks: int, plan_file: str) -> str:
-    """``study.slurm``: a job array of ``n_tasks`` tasks, task i runs study point i (``twoview study run-point``)."""
+def array_script(name: str, req: SlurmRequest, folder: str, n_tasks: int, plan_file: str, tags) -> str:
+    """``study.slurm``: a job array of ``n_tasks`` tasks, task i runs study point i (``twoview study run-point``);
+    each task renames itself after its point (``tags[i]``) where Slurm lets it."""
+    names = [job_name(name, tag) for tag in tags]
+    for tag in names:
+        check_name(tag, "a study point's job name")
     lines = ["#!/bin/bash",
-             *_directives(req, job_name, 1, 1, "logs/%x-%A_%a.out", "logs/%x-%A_%a.err",
+             *_directives(req, name, 1, 1, folder, "logs/%x-%A_%a.out", "logs/%x-%A_%a.err",
                           [("array", f"0-{int(n_tasks) - 1}")]),
              "#",
-             f"# twoview study of scene {job_name}: {int(n_tasks)} points, one array task each; submit from this",
-             "# folder with  sbatch study.slurm,  then  twoview study collect .  writes study.json.",
+             f"# twoview study {name}: {int(n_tasks)} points, one array task each; sbatch study.slurm (from any",
+             f"# folder: sbatch {folder}/study.slurm), then in this folder  twoview study collect .  writes study.json.",
              "",
-             *_preamble(plan_file, "submit study.slurm from the folder it is in: cd DIR && sbatch study.slurm"),
+             *_preamble(plan_file, "study.slurm"),
              "export OMP_NUM_THREADS=1",
              ": \"${SLURM_ARRAY_TASK_ID:?runs as a Slurm array task (sbatch study.slurm), or set SLURM_ARRAY_TASK_ID}\"",
+             f"points=({' '.join(names)})",
+             "if [ \"$SLURM_ARRAY_TASK_ID\" -ge 0 ] 2>/dev/null && [ \"$SLURM_ARRAY_TASK_ID\" -lt \"${#points[@]}\" ]; then",
+             "    point=${points[$SLURM_ARRAY_TASK_ID]}",
+             "    echo \"twoview study task $SLURM_ARRAY_TASK_ID: point $point\"",
+             "    # the task's job name says its point (squeue, sacct); Slurm may refuse it, which changes nothing else",
+             "    if [ -n \"${SLURM_JOB_ID:-}\" ] && command -v scontrol >/dev/null 2>&1; then",
+             "        scontrol update JobId=\"$SLURM_JOB_ID\" JobName=\"$point\" >/dev/null 2>&1 || true",
+             "    fi",
+             "fi",
              "exec \"$TWOVIEW\" -q study run-point . \"$SLURM_ARRAY_TASK_ID\"",
              ""]
     return "\n".join(lines)
 
 
-def deck_job(scene, req: SlurmRequest, ranks: int = 1, resumable: bool = False,
+def deck_job(scene, req: SlurmRequest, folder, ranks: int = 1, resumable: bool = False,
              checkpoint_every: int | None = None) -> str:
-    """The text of ``job.slurm`` for the deck of ``scene`` (already prepared for LAMMPS); InputError where the
-    request cannot be met."""
+    """The text of ``job.slurm`` for the deck of ``scene`` (already prepared for LAMMPS) to be written in
+    ``folder``; InputError where the request cannot be met."""
     threads = int(scene.lammps.threads or 1)
+    where = job_folder(folder)
+    name = job_name(scene.name, Path(where).name)
     if not resumable:
         if checkpoint_every is not None:
             raise InputError("--checkpoint-every applies with --slurm-resumable (a bare lmp deck writes no "
                              "checkpoints)")
-        return deck_job_script(scene.name, req, ranks, threads)
+        return deck_job_script(name, req, where, ranks, threads)
     if ranks != 1:
         raise InputError("--slurm-resumable runs the deck in-process on one rank (LAMMPS checkpoints are written "
                          "in-process): drop --np, or use --slurm without resume")
@@ -324,4 +457,4 @@ def deck_job(scene, req: SlurmRequest, ranks: int = 1, resumable: bool = False,
     if every >= steps:
         raise InputError(f"--checkpoint-every {every} is not below the run's {steps} steps: no checkpoint would "
                          "be written")
-    return resumable_job_script(scene.name, req, every, threads)
+    return resumable_job_script(name, req, where, every, threads)

@@ -23,8 +23,9 @@ from typing import Any, Iterator
 import numpy as np
 
 from .comparison import compare_runs, compare_to_dir
-from .errors import InputError, ReadError
+from .errors import InputError, ReadError, RunWarning, warn
 from .rundir import read_summary, read_thermo
+from .scene.loader import scene_to_toml
 from .scene.model import Scene
 from .scenes import builtin_scenes, load_scene
 from .trajio import Frame, iter_frames, last_frame, open_universe
@@ -52,6 +53,14 @@ def _set_text(key: str, value: Any) -> str:
 def scenes() -> list[str]:
     """The names of the built-in scenes."""
     return list(builtin_scenes())
+
+
+def show(scene: Scene) -> str:
+    """Everything ``scene`` holds, as ``twoview show`` prints it (the scene.toml a run writes); ``repr(scene)`` is
+    the short form."""
+    if not isinstance(scene, Scene):
+        raise InputError(f"show needs a scene from twoview.scene(...), got {type(scene).__name__}")
+    return scene_to_toml(scene)
 
 
 def scene(spec: str, *, lammps: dict | None = None, sets: tuple[str, ...] | list[str] = (), **values: Any) -> Scene:
@@ -118,8 +127,11 @@ class Run:
         return last_frame(self.path / "traj.dump")
 
     def universe(self, additional_columns=None):
-        """traj.dump as an MDAnalysis Universe (float32 positions; see the README on reading output)."""
-        return open_universe(self.path / "traj.dump", float(self.summary["dt"]), additional_columns)
+        """traj.dump as an MDAnalysis Universe (float32 positions; see the README on reading output), with the
+        masses of summary.json's ``masses_by_type``.  ``additional_columns``: True for every further column
+        (rho, e, ...), or names (``"rho"`` or ``["rho", "e"]``)."""
+        return open_universe(self.path / "traj.dump", float(self.summary["dt"]), additional_columns,
+                             masses_by_type=self.summary.get("masses_by_type"))
 
 
 def open_run(path: str | Path) -> Run:
@@ -132,16 +144,19 @@ def run(scene: Scene, engine: str, out: str | Path, *, np_ranks: int = 1, thread
     """Run ``scene`` on ``engine`` ("lammps" or "reference") into the new directory ``out``, as ``twoview run``.
 
     ``np_ranks``: MPI ranks (lammps); ``threads``: OpenMP threads per rank (lammps); ``integrator_fixed``: the
-    scene's integrator was chosen on purpose (the lammps engine otherwise runs an rk4 scene with Verlet and says
-    so in ``summary["notes"]``)."""
+    scene's integrator was chosen on purpose (the lammps engine otherwise runs an rk4 scene with Verlet, says so
+    with a :class:`~twoview.errors.PolicyWarning` and in ``summary["notes"]``).  The run's own warnings (energy
+    drift, an engine's caveat; ``summary["warnings"]``) come as :class:`~twoview.errors.RunWarning`."""
     if not isinstance(scene, Scene):
         raise InputError(f"run needs a scene from twoview.scene(...), got {type(scene).__name__}")
     if threads is not None:
         if engine != "lammps":
             raise InputError("threads applies to the lammps engine only; the reference engine runs on one core")
         scene = load_scene_with_threads(scene, threads)
-    run_scene(scene, out, engine, ranks=np_ranks, progress=progress,
-              fixed=("integrator",) if integrator_fixed else (), checkpoint_every=checkpoint_every)
+    summary = run_scene(scene, out, engine, ranks=np_ranks, progress=progress,
+                        fixed=("integrator",) if integrator_fixed else (), checkpoint_every=checkpoint_every)
+    for w in summary.get("warnings", []):  # as the CLI prints them after a run
+        warn(w, RunWarning)
     return Run(out)
 
 

@@ -1,4 +1,9 @@
-"""Figures (matplotlib, Agg backend).  Each function takes plain arrays and writes one PNG."""
+"""Figures (matplotlib).  Each function takes plain arrays and writes one PNG.
+
+The figures are bare :class:`matplotlib.figure.Figure` objects, never pyplot's: no backend is chosen or switched
+(``Figure.savefig`` writes PNG through Agg whatever backend is in use) and no figure enters pyplot's list of open
+figures, so that making a report inside a notebook leaves its inline figures alone.
+"""
 
 from __future__ import annotations
 
@@ -7,23 +12,46 @@ from pathlib import Path
 import numpy as np
 
 
-def _plt():
-    import matplotlib
+# keywords of pyplot.subplots that lay out the axes (Figure.subplots); the others are the figure's
+_SUBPLOTS_KEYWORDS = ("sharex", "sharey", "squeeze", "width_ratios", "height_ratios", "subplot_kw", "gridspec_kw")
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    return plt
+class Figures:
+    """The part of pyplot's interface the figure functions use (``figure``, ``subplots``, ``get_cmap``,
+    ``close``), on bare Figure objects: no pyplot state, no backend."""
+
+    @staticmethod
+    def figure(**figure_keywords):
+        from matplotlib.figure import Figure
+
+        return Figure(**figure_keywords)
+
+    @classmethod
+    def subplots(cls, nrows: int = 1, ncols: int = 1, **keywords):
+        layout = {k: keywords.pop(k) for k in _SUBPLOTS_KEYWORDS if k in keywords}
+        fig = cls.figure(**keywords)
+        return fig, fig.subplots(nrows, ncols, **layout)
+
+    @staticmethod
+    def get_cmap(name: str):
+        import matplotlib
+
+        return matplotlib.colormaps[name]
+
+    @staticmethod
+    def close(fig) -> None:
+        """Nothing to do: a bare Figure is freed with its last reference."""
+
+
+def _plt() -> type[Figures]:
+    return Figures
 
 
 def save(fig, path: Path, tight: bool = True) -> None:
-    """Lay out (unless the caller did), write the PNG and free the figure."""
-    import matplotlib.pyplot as plt
-
+    """Lay out (unless the caller did) and write the PNG."""
     if tight:
         fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def floor_log(a, floor=1e-18):

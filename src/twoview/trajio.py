@@ -18,6 +18,7 @@ property.  The float64 reader strips the prefix, so that ``Frame.columns`` says
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,7 @@ from typing import IO, Iterator
 
 import numpy as np
 
-from .errors import ReadError
+from .errors import InputError, ReadError
 
 COLUMNS = ("id", "type", "x", "y", "z", "vx", "vy", "vz")
 VECTOR_COLUMNS = ("x", "y", "z", "vx", "vy", "vz")
@@ -61,6 +62,12 @@ class Frame:
     @property
     def v(self) -> np.ndarray:
         return np.stack([self.columns["vx"], self.columns["vy"], self.columns["vz"]], axis=1)
+
+    def __repr__(self) -> str:
+        """Short (a notebook cell shows it): step, particles, box and column names; the arrays are attributes."""
+        box = " x ".join(f"[{float(a):.6g}, {float(b):.6g}]{'' if p else ' open'}"
+                         for a, b, p in zip(self.lo, self.hi, self.periodic))
+        return f"Frame(step {self.step}: {len(self.ids)} particles, box {box}; columns {' '.join(self.columns)})"
 
 
 def _pad3(a: np.ndarray) -> np.ndarray:
@@ -217,22 +224,53 @@ def last_frame(path: str | Path) -> Frame:
     return frame
 
 
-def open_universe(path: str | Path, dt: float, additional_columns=None):
+def open_universe(path: str | Path, dt: float, additional_columns=None, masses_by_type: dict | None = None):
     """An MDAnalysis Universe over the dump (positions float32, shifted to a box starting at 0).
 
-    ``additional_columns``: names such as ``rho``; each is asked for by the label the file's first frame
-    gives it (``d_rho``, or ``rho`` in older dumps), and ``ts.data`` holds it under that label."""
+    ``additional_columns``: True for every column past ``id type x y z vx vy vz`` (as MDAnalysis takes it), or a
+    name such as ``rho`` or a list of names; each name is asked for by the label the file's first frame gives it
+    (``d_rho``, or ``rho`` in older dumps), and ``ts.data`` holds it under that label.  ``masses_by_type``
+    (summary.json's ``{"1": 1.0, "2": 0.25}``): the atoms' masses, in place of MDAnalysis's guess from the type
+    name (1.0 for a numeric type)."""
     import MDAnalysis as mda
 
+    kw = {}
+    if additional_columns is True:
+        kw["additional_columns"] = True
+    elif additional_columns:
+        names = [additional_columns] if isinstance(additional_columns, str) else additional_columns
+        if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+            raise InputError(f"additional_columns must be True, a column name or a list of names, got "
+                             f"{additional_columns!r}")
+        with _open(path).open() as fh:
+            head = _header(fh, Path(path))
+        labels = head[4] if head else []
+        kw["additional_columns"] = [column_label(n) if column_label(n) in labels else n for n in names]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        kw = {}
-        if additional_columns:
-            with _open(path).open() as fh:
-                head = _header(fh, Path(path))
-            labels = head[4] if head else []
-            kw["additional_columns"] = [column_label(n) if column_label(n) in labels else n for n in additional_columns]
         try:
-            return mda.Universe(str(path), format="LAMMPSDUMP", dt=dt, **kw)
+            u = mda.Universe(str(path), format="LAMMPSDUMP", dt=dt, **kw)
         except Exception as err:  # MDAnalysis raises several kinds
             raise ReadError(f"MDAnalysis could not read {str(path)!r}: {err}") from None
+    if masses_by_type is not None:
+        masses = _masses_of_types(masses_by_type, u.atoms.types, path)
+        if hasattr(u.atoms, "masses"):
+            u.atoms.masses = masses
+        else:
+            u.add_TopologyAttr("masses", masses)
+    return u
+
+
+def _masses_of_types(masses_by_type, types, path) -> np.ndarray:
+    """The mass of each atom from ``{type: mass}``; ReadError unless every type has a finite positive mass."""
+    where = f"the masses_by_type recorded for {str(path)!r}"
+    if not isinstance(masses_by_type, dict):
+        raise ReadError(f"{where} is not a table of type -> mass: {masses_by_type!r}")
+    out = np.empty(len(types))
+    for t in np.unique(types):
+        m = masses_by_type.get(str(t))
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not math.isfinite(m) or m <= 0:
+            raise ReadError(f"{where} gives type {t} no positive mass ({m!r}); it covers types "
+                            f"{', '.join(map(str, masses_by_type)) or 'none'}")
+        out[np.asarray(types) == t] = float(m)
+    return out

@@ -294,6 +294,9 @@ class LammpsOptions:
     threads: int = 1
 
 
+REPR_PARAMETERS = 8  # parameters a scene's repr shows
+
+
 @dataclass(frozen=True)
 class Scene:
     """A complete, resolved simulation description.
@@ -321,6 +324,19 @@ class Scene:
 
     def kinds(self) -> list[str]:
         return [o.kind for o in (*self.interactions, *self.fields, *self.walls, *self.controls)]
+
+    def __repr__(self) -> str:
+        """Short (a notebook cell shows it): name, particles, box, run settings, what acts and the first scalar
+        parameters; ``twoview.show(scene)`` gives everything, as scene.toml."""
+        box = " x ".join(f"[{a:g}, {b:g}]{'' if p else ' open'}"
+                         for a, b, p in zip(self.box.lo, self.box.hi, self.box.periodic))
+        scalars = [f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in self.parameters.items()
+                   if isinstance(v, (bool, int, float)) or (isinstance(v, str) and len(v) <= 20)]
+        shown = scalars[:REPR_PARAMETERS] + ([f"... {len(scalars) - REPR_PARAMETERS} more"]
+                                             if len(scalars) > REPR_PARAMETERS else [])
+        return (f"Scene({self.name!r}: {self.particles.n} particles, {self.dimension}D, box {box}; "
+                f"{self.run.integrator}, dt = {self.run.dt:g}, {self.run.steps} steps (t = {self.run.time:g}); "
+                f"{', '.join(self.kinds()) or 'no interactions'}; {', '.join(shown) or 'no parameters'})")
 
     def control(self, kind: str):
         return next((c for c in self.controls if c.kind == kind), None)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..engines import get_engine
-from ..errors import EngineError, InputError, ReadError
+from ..errors import EngineError, InputError, PolicyWarning, ReadError, warn
 from ..monitor import energy_warning
 from ..rundir import (RESUME_FILES, THERMO_COLUMNS, drop_repeated_thermo_rows, energy_record, file_hashes,
                       output_problems, provenance, read_thermo, resumable_stages, staged, versions, write_json)
@@ -28,10 +28,13 @@ from ..trajio import last_frame
 
 
 def prepare(scene, engine: str, fixed=()):
-    """(the scene ``engine`` will run, notes on what its policy changed); refuses what it cannot run."""
+    """(the scene ``engine`` will run, notes on what its policy changed); refuses what it cannot run.  Each note
+    is also a :class:`~twoview.errors.PolicyWarning` (the CLI prints it as a ``twoview: note:`` line)."""
     eng = get_engine(engine)
     scene, notes = eng.prepare(scene, frozenset(fixed))
     eng.check(scene)
+    for note in notes:
+        warn(note, PolicyWarning)
     return scene, notes
 
 

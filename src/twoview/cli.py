@@ -7,10 +7,12 @@ Exit codes: 0 ok; 1 engine failure or a failed validation; 2 bad input
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import signal
 import threading
 import sys
+import warnings
 from pathlib import Path
 
 from . import __version__
@@ -18,7 +20,7 @@ from .comparison import compare_to_dir
 from .engines.lammps.deck import write_deck
 from .engines.lammps.deck_manifest import write_manifest
 
-from .errors import InputError, TwoviewError
+from .errors import InputError, PolicyWarning, TwoviewError, TwoviewWarning
 from .rundir import check_output_dir, staged
 from .scene.loader import scene_to_toml
 from .scenes import builtin_scenes, load_scene
@@ -404,7 +406,9 @@ def _fixed(args) -> tuple[str, ...]:
 
 def _notes(notes) -> None:
     for note in notes or ():
-        print(f"twoview: note: {note}", file=sys.stderr)
+        if note not in _SHOWN_NOTES:  # a PolicyWarning has printed it already
+            print(f"twoview: note: {note}", file=sys.stderr)
+
 
 
 def cmd_scenes(args) -> int:
@@ -782,10 +786,40 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
+_SHOWN_NOTES: set[str] = set()  # the policy notes this command has printed as they happened
+
+
+def _show_warning(show, message, category, filename, lineno, file=None, line=None):
+    """twoview's warnings as the CLI's one-line notes and warnings on stderr; others as Python shows them."""
+    if issubclass(category, TwoviewWarning):
+        kind = "note" if issubclass(category, PolicyWarning) else "warning"
+        if kind == "note":
+            _SHOWN_NOTES.add(str(message))
+        print(f"twoview: {kind}: {message}", file=sys.stderr)
+    else:
+        show(message, category, filename, lineno, file, line)
+
+
 def main(argv=None) -> int:
+    """The console entry point.  While the command runs, SIGTERM stops it as Ctrl-C does and twoview's warnings
+    are stderr lines; the previous SIGTERM handler and warning display are restored on every return."""
     args = build_parser().parse_args(argv)
+    _SHOWN_NOTES.clear()
+    previous = None
     if threading.current_thread() is threading.main_thread():
+        previous = signal.getsignal(signal.SIGTERM)
         signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = functools.partial(_show_warning, warnings.showwarning)
+            return _run_command(args)
+    finally:
+        if previous is not None:  # None: a handler not set from Python, which cannot be put back from Python
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run_command(args) -> int:
+    """One command, with the CLI's one-line messages and exit codes for its errors and interruptions."""
     try:
         return COMMANDS[args.command](args)
     except TwoviewError as err:

@@ -346,3 +346,22 @@ def test_the_api_in_a_real_notebook(tmp_path):
     assert text[6].endswith("(0, 0, True)")
     assert text[7].startswith("Frame(step 20: 8 particles") and len(text[7]) < 300
     assert ast.literal_eval(text[8]) == BUILTIN
+
+
+def test_a_time_that_is_no_whole_number_of_steps_warns():
+    # time = 1 at dt = 0.3 runs round(1 / 0.3) = 3 steps, t = 0.9: what was asked for changes, so it says so
+    with pytest.warns(PolicyWarning, match=r"the run is 3 steps, t = 0.9") as got:
+        s = tv.scene("chain", time=1.0, dt=0.3)
+    assert s.run.steps == 3 and len(got) == 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PolicyWarning)  # whole numbers of steps (3 x 0.1 is 0.30000000000000004)
+        assert tv.scene("chain", time=0.3, dt=0.1).run.steps == 3
+        for name in BUILTIN:  # the built-in scenes' own durations are no request
+            tv.scene(name)
+
+
+def test_cli_prints_the_time_note(capsys):
+    assert cli.main(["show", "chain", "--time", "1", "--dt", "0.3"]) == 0
+    out = capsys.readouterr()
+    assert "steps = 3" in out.out
+    assert out.err.count("twoview: note: time = 1 is not a whole number of steps of dt = 0.3") == 1

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, PolicyWarning, warn
 from ..resources import check_memory, estimated_bytes
 from ..safe_text import check_name, check_title
 from .builder import SceneBuilder
@@ -219,6 +219,9 @@ def resolve(builder: SceneBuilder, default_name: str, data: dict, path: Path, se
         steps = round(ratio)
         if steps < 1:
             raise InputError(f"{what} = {horizon:g} is shorter than one step of dt = {typed['dt']:g}")
+        if what == "time" and abs(steps * typed["dt"] - horizon) > 1e-9 * horizon:
+            warn(f"time = {horizon:g} is not a whole number of steps of dt = {typed['dt']:g}: the run is {steps} "
+                 f"steps, t = {steps * typed['dt']:g} (steps = round(time / dt))", PolicyWarning)
     if steps > MAX_STEPS or not math.isfinite(steps * typed["dt"]):
         raise InputError(f"steps = {steps} is more than the accepted {MAX_STEPS}")
     controls = _derive("the run's controls", blame, builder.controls, params, typed["dt"])

@@ -11,7 +11,9 @@
 Errors are the CLI's typed exceptions (:mod:`twoview.errors`): :class:`~twoview.errors.InputError` for bad input
 (the CLI's exit 2), :class:`~twoview.errors.EngineUnavailable`, :class:`~twoview.errors.EngineError`,
 :class:`~twoview.errors.ReadError`.  A run that blows up is not an exception: it returns with
-``run.status == "unstable"`` (the CLI's exit 3), as its summary says.
+``run.status == "unstable"`` (the CLI's exit 3), as its summary says.  A policy that changes what was asked
+for (an rk4 scene run with Verlet on LAMMPS) is a :class:`~twoview.errors.PolicyWarning`, a finished run's
+warnings are :class:`~twoview.errors.RunWarning`.  ``repr(scene)`` is one line, ``tv.show(scene)`` all of it.
 """
 
 from __future__ import annotations

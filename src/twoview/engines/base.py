@@ -10,7 +10,8 @@ and reports how the run went.  Workflows use it in three steps:
 2. :meth:`Engine.prepare` applies the engine's policy to the run settings the
    user left open (LAMMPS integrates with velocity Verlet: a scene whose
    integrator is rk4 runs with verlet there, unless the user asked for rk4),
-   and returns the scene to run with notes saying what it changed.
+   and returns the scene to run with notes saying what it changed (workflows.run.prepare also issues each
+   note as a :class:`~twoview.errors.PolicyWarning`, which the CLI prints as a ``twoview: note:`` line).
 3. :meth:`Engine.run` runs a prepared scene in a folder and returns a
    :class:`RunResult`; summary.json is written by the workflow.
 

@@ -115,7 +115,7 @@ def test_slurm_array_tasks_run_by_hand_give_the_direct_numbers(sequential, tmp_p
     assert main(["study", "collect", str(d)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "1 of 8 study points are not finished: 3 (reference-rk4-dt0.08) missing" in err[0]
-    assert f"sbatch --array=3 {d}/study.slurm" in err[0] and not (d / "study.json").exists()
+    assert f"sbatch --array=3 --chdir={d} {d}/study.slurm" in err[0] and not (d / "study.json").exists()
     assert main(["-q", "study", "run-point", str(d), "3"]) == 0
     assert main(["study", "run-point", str(d), "8"]) == 2  # no such point
     assert main(["study", "run-point", str(d), "3"]) == 2  # ran already: its run directory is kept

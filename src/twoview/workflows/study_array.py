@@ -227,7 +227,8 @@ def collect_study(study_dir) -> dict:
         parts += [f"{p['index']} ({p['tag']}) failed: {why}" for p, why in failed]
         again = index_ranges(sorted(p["index"] for p in missing + [f[0] for f in failed]))
         raise InputError(f"{len(parts)} of {len(plan['points'])} study points are not finished: "
-                         + "; ".join(parts) + f"; run them again with: sbatch --array={again} {study_dir / SCRIPT}")
+                         + "; ".join(parts) + f"; run them again with: sbatch --array={again} --chdir={study_dir} "
+                         f"{study_dir / SCRIPT}")
     tmp = study_dir / f".collect-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()

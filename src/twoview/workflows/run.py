@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import checkpoint_record
+from ..checkpoint_record import sha256_prefix
 from ..engines import get_engine
 from ..errors import EngineError, InputError, PolicyWarning, ReadError, warn
 from ..monitor import energy_warning
@@ -57,7 +59,8 @@ def run_scene(scene, out_dir, engine: str, ranks: int = 1, progress: bool = True
         if checkpoint_every:
             (stage / "scene.toml").write_text(scene_to_toml(scene))
             write_json(stage / "resume.json", {"engine": engine, "ranks": ranks, "notes": notes,
-                                               "analyses": analyses, "checkpoint_every": checkpoint_every})
+                                               "analyses": analyses, "checkpoint_every": checkpoint_every,
+                                               "scene_sha256": sha256_prefix(stage / "scene.toml")})
         kwargs = {"checkpoint_every": checkpoint_every} if checkpoint_every else {}
         result = eng.run(scene, stage, ranks=ranks, progress=progress, **kwargs)
         summary = _finish(scene, stage, engine, result, notes, analyses,
@@ -79,44 +82,69 @@ def _finish(scene, stage, engine, result, notes, analyses, more) -> dict:
 def resume_run(out_dir, progress: bool = True) -> dict:
     """Continue a run to ``out_dir`` that was stopped (Ctrl-C, SIGTERM, SIGKILL) after it wrote a checkpoint;
     return its summary.  The resumed run's outputs equal those of the uninterrupted run (reference engine:
-    bit for bit)."""
+    bit for bit).
+
+    Nothing is changed before the stopped run is verified (:func:`verify_stopped_run`): a stage that fails a
+    check is refused (ReadError, exit 2) and left as it is; a resume that fails later keeps the stage too (its
+    checkpoint still continues the run)."""
     stages = resumable_stages(out_dir)
     if not stages:
         raise InputError(f"there is no stopped run to {str(out_dir)!r} to continue (only runs started with "
                          "--checkpoint-every can be resumed)")
     old = stages[-1]
-    try:
-        req = json.loads((old / "resume.json").read_text())
-        engine, every = str(req["engine"]), int(req["checkpoint_every"])
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise ReadError(f"{old / 'resume.json'} cannot be read: {err}") from None
-    scene = load_scene(str(old / "scene.toml"))
+    scene, req, record = verify_stopped_run(old)
+    engine, every = req["engine"], req["checkpoint_every"]
     eng = get_engine(engine)
+    start = record["step"] if record is not None else None
     with staged(out_dir, resumable=True, adopt=old) as stage:
-        start = _checkpoint_step(stage)
-        has_checkpoint = start is not None
-        result = eng.run(scene, stage, ranks=int(req.get("ranks", 1)), progress=progress, checkpoint_every=every,
-                         resume=has_checkpoint)
+        if record is not None and record["pending"]:  # the run was stopped between its checkpoint's two renames
+            checkpoint_record.commit(stage)
+        result = eng.run(scene, stage, ranks=req["ranks"], progress=progress, checkpoint_every=every,
+                         resume=record is not None)
         summary = _finish(scene, stage, engine, result, req.get("notes") or [], bool(req.get("analyses", True)),
                           {"checkpoint_every": every, "resumed_from_step": start or 0})
     return summary
 
 
-def _checkpoint_step(stage: Path) -> int | None:
-    """The step of the checkpoint in ``stage`` (the reference engine's checkpoint.npz or LAMMPS's restart
-    record), None if there is none yet."""
+def verify_stopped_run(stage: Path):
+    """(scene, resume.json's request, the checkpoint's record or None) of a stopped run's staging folder, once
+    resume.json is well formed, scene.toml is the one the run started with, and the checkpoint (if any) passes
+    twoview.checkpoint_record.verify and the engine's own check of its data.  Reads only."""
+    where = stage / "resume.json"
     try:
-        if (stage / "checkpoint.npz").is_file():
-            with np.load(stage / "checkpoint.npz") as z:
-                return int(z["step"])
-        if (stage / "checkpoint.json").is_file():
-            rec = json.loads((stage / "checkpoint.json").read_text())
-            if not (stage / str(rec["restart"])).is_file():
-                raise ValueError(f"its restart file {rec['restart']} is missing")
-            return int(rec["step"])
-    except (OSError, ValueError, KeyError, EOFError, TypeError) as err:
-        raise ReadError(f"the checkpoint in {stage} cannot be read: {err}") from None
-    return None
+        req = json.loads(where.read_text())
+    except (OSError, ValueError, UnicodeDecodeError) as err:
+        raise ReadError(f"{where} cannot be read: {err}") from None
+    if not isinstance(req, dict):
+        raise ReadError(f"{where} is not a resume request (a JSON object)")
+    whole = lambda v: isinstance(v, int) and not isinstance(v, bool)  # noqa: E731
+    if req.get("engine") not in ("lammps", "reference"):
+        raise ReadError(f"{where}: engine = {req.get('engine')!r} is not one of lammps, reference")
+    if not (whole(req.get("checkpoint_every")) and req["checkpoint_every"] > 0):
+        raise ReadError(f"{where}: checkpoint_every = {req.get('checkpoint_every')!r} is not a positive whole number")
+    req.setdefault("ranks", 1)
+    if not (whole(req["ranks"]) and req["ranks"] >= 1):
+        raise ReadError(f"{where}: ranks = {req['ranks']!r} is not a positive whole number")
+    if not (stage / "scene.toml").is_file():
+        raise ReadError(f"{stage} lacks scene.toml: the stopped run cannot be continued")
+    if req.get("scene_sha256") is not None and sha256_prefix(stage / "scene.toml") != req["scene_sha256"]:
+        raise ReadError(f"{stage / 'scene.toml'} was changed after the run started: the stopped run cannot be "
+                        "continued with it")
+    scene = load_scene(str(stage / "scene.toml"))
+    record = checkpoint_record.verify(stage, engine=req["engine"], steps=scene.run.steps,
+                                      every=req["checkpoint_every"])
+    if record is None and req.get("scene_sha256") is None:
+        raise ReadError(f"{where} does not record the scene the run started with")
+    problem = None
+    if record is not None and req["engine"] == "reference":
+        from ..engines.reference.checkpoint import consistency_problem
+        problem = consistency_problem(stage, scene, record["step"])
+    elif record is not None:
+        from ..engines.lammps.execute import restart_problem
+        problem = restart_problem(stage, record["file"], scene.particles.n)
+    if problem:
+        raise ReadError(f"the checkpoint in {stage} cannot continue the run: {problem}")
+    return scene, req, record
 
 def masses_by_type(particles) -> dict | None:
     """{type: mass} when every type has one mass (read back by analysis.frames.run_masses), else None."""

@@ -47,6 +47,8 @@ class Deck:
         out = []
         if step % self.thermo_every:
             out.append(f"print {thermo_print_text(self.pe_offset)} append thermo.csv screen no")
+        if self.control_fix and step <= self.watch_from:  # the run ends under the kinetic-energy control
+            out.append(control_boundary_print(self.control_fix, self.pe_offset))
         if step % self.dump_every:
             out.append(f"write_dump all custom traj.dump {self.dump_columns} modify sort id format float %.17g "
                        f"{self.dump_names}append yes")
@@ -127,6 +129,14 @@ def thermo_print_text(pe_offset: float = 0.0) -> str:
     # bit would depend on where runs and restarts split the run).
     pe = f"c_twv_pe+{float(pe_offset)!r}" if pe_offset else "c_twv_pe"
     return f'"$(step),$(step*dt:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)"'
+
+
+def control_boundary_print(control_fix: str, pe_offset: float = 0.0) -> str:
+    """The row ``step,removed,ke,pe,etotal`` that control.csv gets where a run under the kinetic-energy control
+    ends (the control's last step, or the last step): the energy watch takes E there, whatever the cadence."""
+    pe = f"c_twv_pe+{float(pe_offset)!r}" if pe_offset else "c_twv_pe"
+    return (f'print "$(step),$(f_{control_fix}:%.17g),$(c_twv_ke:%.17g),$({pe}:%.17g),$(c_twv_ke+{pe}:%.17g)" '
+            "append control.csv screen no")
 
 
 HALT_EVERY = 1  # steps between the in-run energy checks (fix halt; thermo.csv evaluates the same computes)

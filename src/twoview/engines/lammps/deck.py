@@ -24,8 +24,8 @@ from ...safe_text import check_title
 from ...space import minimum_image
 from ...trajio import column_label
 from .capabilities import md_equivalent, unsupported
-from .commands import (DUMP_COLUMNS, Deck, atom_modify, embedded_state, neighbor_skin, num, output_commands,
-                       thread_commands)
+from .commands import (DUMP_COLUMNS, Deck, atom_modify, control_boundary_print, embedded_state, neighbor_skin,
+                       num, output_commands, thread_commands)
 from .smd_deck import write_smd_deck
 from .sph_deck import write_sph_deck
 from .surface_external import external_commands
@@ -246,8 +246,8 @@ def write_md_deck(scene, pe_offset: float = 0.0, per_atom: tuple = ((), "", ""),
     edges = [0, *cuts, steps]
     for a, b in zip(edges[:-1], edges[1:]):
         pre = []
-        if kin is not None and a == kin.until_step:
-            pre += ["unfix twv_control", "unfix twv_kin"]
+        if kin is not None and a == kin.until_step:  # the energy at the control's last step, then the control goes
+            pre += [control_boundary_print("twv_kin", pe_offset), "unfix twv_control", "unfix twv_kin"]
         if release is not None and a == release.at_step:
             # LAMMPS wraps atoms into the periodic cell only when it rebuilds its neighbour lists: fold them all
             # first (displace_atoms remaps every atom), so that the open column is the reference engine's

@@ -24,6 +24,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ...checkpoint_record import PrefixHashes, commit, make_record, write_pending
 from ...errors import EngineError
 from ...monitor import Progress, check_energy, energy_scale, first_bad_row
 from ...rundir import read_thermo
@@ -107,20 +108,54 @@ def _appending(fix_print: str) -> str:
     return re.sub(r" file (\S+) ", r" append \1 ", fix_print).split(' "title"')[0].split(" title ")[0]
 
 
+# Reads a restart file in a child process and prints its atom count: LAMMPS's read_restart trusts the file (a
+# damaged one can make it loop forever in C, where no signal reaches Python), so a resume reads it there first.
+_PROBE = ("import sys\n"
+          "from twoview.engines.lammps.loader import lammps_class\n"
+          "lmp = lammps_class()(cmdargs=['-log', 'none', '-screen', 'none', '-nocite'])\n"
+          "lmp.command('read_restart ' + sys.argv[1])\n"
+          "print('natoms', int(lmp.get_natoms()))\n")
+PROBE_SECONDS = 15.0  # and 1 s more per MB: a restart that a fresh LAMMPS cannot read in that time is refused
+
+
+def restart_problem(folder: Path, name: str, natoms: int) -> str | None:
+    """Why the restart file ``folder/name`` cannot continue a run of ``natoms`` atoms (None: it can), from a
+    child LAMMPS that reads it under a time limit and is killed (with its process group) when over it."""
+    size_mb = (Path(folder) / name).stat().st_size / 1e6
+    limit = PROBE_SECONDS + size_mb
+    proc = subprocess.Popen([sys.executable, "-c", _PROBE, name], cwd=folder, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True, start_new_session=True,
+                            preexec_fn=_die_with_parent)
+    try:
+        out, _ = proc.communicate(timeout=limit)
+    except subprocess.TimeoutExpired:
+        return f"LAMMPS did not finish reading {name} within {limit:.0f} s"
+    finally:
+        stop_group(proc, grace=0.5)
+    m = re.search(r"^natoms (\d+)$", out or "", re.MULTILINE)
+    if proc.returncode != 0 or m is None:
+        errors = [ln.strip() for ln in (out or "").splitlines() if "ERROR" in ln or "Error" in ln]
+        why = errors[-1].split(" (src/")[0].removeprefix("Exception: ") if errors else f"exit {proc.returncode}"
+        return f"LAMMPS cannot read {name}: {why}"
+    if int(m[1]) != natoms:
+        return f"{name} holds {m[1]} atoms, the scene {natoms}"
+    return None
+
+
 def resume_plan(deck, step: int) -> tuple[list[str], list]:
     """(the phase commands to replay before continuing, the phases left) from ``step`` on."""
     replay, plan, a = [], [], 0
     for n, pre in deck.run_phases():
         b = a + n
         if a <= step:
-            replay += pre
+            replay += [c for c in pre if not c.startswith("print ")]  # its output was written before the stop
         if b > step:
             plan.append((b - max(a, step), [] if a <= step else pre))
         a = b
     return replay, plan
 
 
-def _save_checkpoint(lmp, deck, folder: Path, record: dict) -> None:
+def _save_checkpoint(lmp, deck, folder: Path, record: dict, hashes: PrefixHashes) -> None:
     """write_restart to a file of its own step, then the record naming it (renamed into place: the record is
     what commits the checkpoint), then the older restart files go.  A kill leaves the previous checkpoint or
     the new one, each with the record of its own step.  fix print buffers thermo.csv: it is closed (unfix) for
@@ -129,11 +164,13 @@ def _save_checkpoint(lmp, deck, folder: Path, record: dict) -> None:
     lmp.command(_appending(next(ln for ln in deck.setup if ln.startswith("fix twv_thermo "))))
     name = f"checkpoint-{record['step']}.restart"
     lmp.command(f"write_restart {name}")
-    record = {**record, "restart": name, "thermo_bytes": (folder / "thermo.csv").stat().st_size,
-              "dump_bytes": (folder / "traj.dump").stat().st_size}
-    tmp = folder / f".{CHECKPOINT_RECORD}.tmp"
-    tmp.write_text(json.dumps(record))
-    os.replace(tmp, folder / CHECKPOINT_RECORD)
+    sizes = {"thermo.csv": (folder / "thermo.csv").stat().st_size, "traj.dump": (folder / "traj.dump").stat().st_size}
+    record = make_record(folder, engine="lammps", step=record["step"], data_file=name, output_bytes=sizes,
+                         hashes=hashes, **{k: v for k, v in record.items() if k != "step"}, restart=name,
+                         thermo_bytes=sizes["thermo.csv"],
+                         dump_bytes=sizes["traj.dump"])
+    write_pending(folder, record)
+    commit(folder)
     for old in folder.glob("checkpoint-*.restart"):
         if old.name != name:
             old.unlink(missing_ok=True)
@@ -282,6 +319,7 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
         setup_needed = False  # and so does the one after a checkpoint (its fix print is new)
         bar = Progress(label, deck.steps, progress)
         size = (lambda: checkpoint_every - done % checkpoint_every) if checkpoint_every else (lambda: deck.steps)
+        hashes = PrefixHashes()
         watcher = _RunWatcher(lmp, deck, Path(folder), bar)
         watcher.start()
         if prepare is not None and measure is not None:
@@ -296,9 +334,8 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
             if reached < done + m:  # the watcher or fix halt (an energy bound checked inside the run) ended it
                 done, runs = reached, runs + 1
                 status = "unstable"
-                message = watcher.finish() or first_bad(folder, float(deck.dt)) or (
-                    f"LAMMPS's energy watch (fix halt) stopped the run at step {reached}: the total energy changed "
-                    f"beyond its bound; try a smaller dt (now {float(deck.dt):g})")
+                message = watcher.finish() or first_bad(folder, float(deck.dt)) or halt_message(reached,
+                                                                                               float(deck.dt))
                 break
             runs += 1
             done += m
@@ -308,7 +345,7 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
             if checkpoint_every and done % checkpoint_every == 0 and done < deck.steps:
                 removed = lmp.extract_fix(deck.control_fix, 0, 0) if done <= deck.watch_from and deck.control_fix \
                     else 0.0
-                _save_checkpoint(lmp, deck, Path(folder), {"step": done, "runs": runs, "removed": removed})
+                _save_checkpoint(lmp, deck, Path(folder), {"step": done, "runs": runs, "removed": removed}, hashes)
                 setup_needed = True
             if measure is not None and (runs == 1 or done == deck.steps):
                 tm = time.perf_counter()
@@ -321,10 +358,14 @@ def run_inprocess(deck, folder: Path, label: str, progress: bool = True, measure
             bad = watcher.finish()  # the rows written after the last poll, the final one included
             if bad:
                 status, message = "unstable", bad
+            elif watcher.watch.unjudged():
+                raise EngineError(watcher.watch.unjudged())
         if status == "unstable" and "non-finite" in message and deck.lepton:
             message = message.split(": the integration")[0] + ": " + LEPTON_HINT
         bar.update(done)
         bar.done()
+    except EngineError:
+        raise
     except Exception as err:  # the lammps module raises plain Exception with LAMMPS's message
         msg = _lammps_message(err)
         advice = blow_up_advice(msg)
@@ -417,9 +458,30 @@ def stop_group(proc, grace: float = 3.0) -> None:
     proc.wait()
 
 
+# LAMMPS's fix halt prints this line (src/fix_halt.cpp, FixHalt::end_of_step) on rank 0 when its condition is
+# met, then ends the run through the timer (error soft): the run stops early without any error.
+_HALT_LINE = re.compile(r"Fix halt condition for fix-id twv_halt met on step (\d+)")
+
+
+def halt_step(folder: Path) -> int | None:
+    """The step at which the deck's energy watch (fix halt twv_halt) stopped the run, from log.lammps (None: it
+    did not)."""
+    log = Path(folder) / "log.lammps"
+    try:
+        m = _HALT_LINE.search(log.read_text(errors="replace"))
+    except OSError:
+        return None
+    return int(m[1]) if m else None
+
+
+def halt_message(step: int, dt: float) -> str:
+    return (f"LAMMPS's energy watch (fix halt) stopped the run at step {step}: the total energy changed beyond "
+            f"its bound or became non-finite; try a smaller dt (now {dt:g})")
+
+
 def first_bad(folder: Path, dt: float) -> str | None:
     """The message for the first row of the folder's thermo.csv that is non-finite or beyond the energy bound."""
-    return first_bad_row(read_thermo(folder), dt)
+    return first_bad_row(read_thermo(folder, whole_rows=True), dt)  # a row LAMMPS was writing when stopped
 
 
 class _Rows:
@@ -450,8 +512,14 @@ class _Rows:
 
 class ThermoWatch:
     """Reads the rows a running LAMMPS appends to thermo.csv and judges each: non-finite energies always; the
-    energy bound from ``watch_from`` on (against the row at watch_from); before it, while a thermostat acts,
-    the bound on E + the energy it removed, read from control.csv (``control``), against the first row."""
+    energy bound from ``watch_from`` on, against the energy at step ``watch_from`` exactly; before it, while a
+    thermostat acts, the bound on E + the energy it removed, read from control.csv (``control``), against the
+    first row.
+
+    control.csv's rows are ``step,removed`` at the thermo cadence and, at the control's last step (the deck
+    prints it when that phase's run ends, whatever the cadence) and at the last step of a run that ends under
+    the control, ``step,removed,ke,pe,etotal``: the energy after the control is always measured at its last
+    step, never at the first thermo row after it (which may come after a blow-up)."""
 
     def __init__(self, path: Path, dt: float, watch_from: int = 0, control: Path | None = None):
         self.rows, self.dt, self.watch_from = _Rows(path), float(dt), int(watch_from)
@@ -460,10 +528,26 @@ class ThermoWatch:
         self.last_step = 0
         self.removed: dict[int, float] = {}
         self.pending: list[tuple[int, float]] = []  # thermostat-phase rows waiting for their control row
+        self.after: list[tuple[int, float]] = []  # rows after the control waiting for the reference at its end
+
+    def _reference(self, step: int, ke: float, pe: float, et: float) -> None:
+        if step == self.watch_from and self.ref is None and math.isfinite(et):
+            self.ref = (et, energy_scale(et, ke, pe))
 
     def poll(self) -> str | None:
         if self.control is not None:
-            self.removed.update({int(r[0]): r[1] for r in self.control.new() if len(r) >= 2})
+            for r in self.control.new():
+                if len(r) < 2:
+                    continue
+                step = int(r[0])
+                self.removed[step] = r[1]
+                if len(r) >= 5:
+                    ke, pe, et = r[2], r[3], r[4]
+                    if not math.isfinite(et):
+                        return check_energy(step, et, et, 1.0, self.dt)
+                    if step <= self.watch_from:
+                        self.pending.append((step, et))
+                    self._reference(step, ke, pe, et)
         for r in self.rows.new():
             if len(r) < 5:
                 continue
@@ -473,25 +557,36 @@ class ThermoWatch:
             self.last_step = step
             if self.ref0 is None:
                 self.ref0 = (et, energy_scale(et, ke, pe))
-            if step >= self.watch_from and self.ref is None:
-                self.ref = (et, energy_scale(et, ke, pe))
             if not math.isfinite(et):
                 return check_energy(step, et, et, 1.0, self.dt)
-            if self.ref is not None and step > self.watch_from:
+            self._reference(step, ke, pe, et)
+            if step > self.watch_from:
+                self.after.append((step, et))
+            elif self.control is not None:
+                self.pending.append((step, et))
+        if self.ref is not None:
+            for step, et in self.after:
                 bad = check_energy(step, et, *self.ref, self.dt)
                 if bad:
                     return bad
-            elif self.control is not None and step <= self.watch_from:
-                self.pending.append((step, et))
+            self.after = []
         still = []
         for step, et in self.pending:
-            if step in self.removed:
+            if step in self.removed and self.ref0 is not None:
                 bad = check_energy(step, et + self.removed[step], *self.ref0, self.dt)
                 if bad:
                     return bad + " (E plus the energy the kinetic-energy control removed)"
             else:
                 still.append((step, et))
         self.pending = still
+        return None
+
+    def unjudged(self) -> str | None:
+        """After the last poll: a message when rows after the control could not be judged because the energy at
+        its last step was never recorded (a deck without that record), else None."""
+        if self.after and self.ref is None:
+            return (f"the energy at the end of the kinetic-energy control (step {self.watch_from}) was not "
+                    "recorded, so the energy after it cannot be judged")
         return None
 
 
@@ -521,6 +616,9 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
     bar.done()
     if bad:
         return Execution("unstable", bad, watch.last_step + 1, time.perf_counter() - t0)
+    halted = halt_step(folder)
+    if halted is not None:  # fix halt (error soft) ended the run and LAMMPS went on to exit 0
+        return Execution("unstable", halt_message(halted, float(deck.dt)), halted + 1, time.perf_counter() - t0)
     if proc.returncode != 0:
         text = (folder / "lammps.out").read_text(errors="replace")
         log = folder / "log.lammps"
@@ -535,4 +633,6 @@ def run_mpiexec(deck, folder: Path, ranks: int, label: str, progress: bool = Tru
                              done + 1, time.perf_counter() - t0)
         raise EngineError(f"LAMMPS under mpiexec -np {ranks} failed (exit {proc.returncode}): "
                           + (errors[0] if errors else text.strip().splitlines()[-1] if text.strip() else "no output"))
+    if watch.unjudged():
+        raise EngineError(watch.unjudged())
     return Execution("ok", "", deck.steps + 1, time.perf_counter() - t0)

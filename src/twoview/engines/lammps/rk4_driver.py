@@ -122,6 +122,10 @@ class _HeldSignals:
             os.kill(os.getpid(), sig)
 
 
+class _LostAtoms(Exception):
+    """Fewer atoms local than the scene has, on the driver's one rank: LAMMPS lost them (args: how many)."""
+
+
 class RK4Stages:
     """The callback of fix external: one RK4 stage per call (see the module docstring).
 
@@ -163,6 +167,8 @@ class RK4Stages:
         tag = np.asarray(tag[:nlocal]).ravel().astype(np.int64)
         if self.tag is not None and np.array_equal(tag, self.tag):
             return
+        if nlocal < len(self.ids) and self.tag is not None and self.th is not None:
+            raise _LostAtoms(len(self.ids) - nlocal)
         if nlocal != len(self.ids):
             raise EngineError(f"LAMMPS holds {nlocal} atoms, the scene {len(self.ids)}: the RK4 driver runs on "
                               "one rank with every atom local")
@@ -178,6 +184,10 @@ class RK4Stages:
             return
         try:
             self._stage(int(ntimestep), int(nlocal), tag, x)
+        except _LostAtoms as lost:  # LAMMPS dropped atoms that left a non-periodic box (one rank: all are local)
+            self._unstable(int(ntimestep) // STAGES + 1,
+                           f"LAMMPS lost {lost.args[0]} of {len(self.ids)} atoms during RK4 step "
+                           f"{int(ntimestep) // STAGES + 1}: they left the box; try a smaller dt (now {self.dt:g})")
         except Exception as err:  # noqa: BLE001 - a failure here must reach the run's status, not ctypes
             self.failure = f"LAMMPS step {ntimestep}: {type(err).__name__}: {err}"
             self._stop()
@@ -399,7 +409,8 @@ def _run_phases(lmp, deck, stages: RK4Stages, held: _HeldSignals) -> None:
             if stages.done != begin or stages.status != "ok" or stages.failure is not None or stages.stopped:
                 return
             with c_stdout_silenced():
-                lmp.commands_list([c for c in pre if not c.startswith(("unfix twv_kin", "unfix twv_control"))])
+                lmp.commands_list([c for c in pre if not c.startswith(("unfix twv_kin", "unfix twv_control",
+                                                                          "print "))])
             if stages.release is not None and begin == stages.release.at_step:
                 nlocal = int(lmp.extract_global("nlocal"))
                 stages._order(lmp.numpy.extract_atom("id")[:nlocal], nlocal)

@@ -13,11 +13,13 @@ previous checkpoint or the new one, never half of one.
 from __future__ import annotations
 
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ...checkpoint_record import PrefixHashes, commit, make_record, write_pending
 from ...errors import ReadError
 from .terms import Rates, State
 
@@ -34,7 +36,9 @@ class Checkpoint:
     watch: dict  # e0, scale, work, evaluations, released, isolated_max, thermo_bytes, dump_bytes
     lists: dict = field(default_factory=dict)  # term index -> Verlet list arrays (LIST_FIELDS)
 
-    def save(self, folder: Path) -> None:
+    def save(self, folder: Path, hashes: PrefixHashes | None = None) -> None:
+        """Write checkpoint.npz and the record that commits it (twoview.checkpoint_record): the new data and
+        record are complete on disk before either replaces the old one."""
         arrays = {f"s_{k}": getattr(self.state, k) for k in STATE_FIELDS if getattr(self.state, k) is not None}
         arrays |= {f"l{t}_{k}": v for t, rec in self.lists.items() for k, v in rec.items()}
         arrays |= {f"r_{k}": getattr(self.rates, k) for k in RATE_FIELDS if getattr(self.rates, k) is not None}
@@ -45,7 +49,12 @@ class Checkpoint:
                                                                                   self.watch.values()]), **arrays)
             fh.flush()
             os.fsync(fh.fileno())
+        sizes = {"thermo.csv": int(self.watch["thermo_bytes"]), "traj.dump": int(self.watch["dump_bytes"])}
+        record = make_record(folder, engine="reference", step=self.step, data_file=NAME, data_path=tmp,
+                             output_bytes=sizes, hashes=hashes or PrefixHashes())
+        write_pending(folder, record)
         os.replace(tmp, Path(folder) / NAME)
+        commit(folder)
 
 
 def load(folder: Path) -> Checkpoint:
@@ -53,7 +62,7 @@ def load(folder: Path) -> Checkpoint:
     try:
         with np.load(path) as z:
             get = {k: z[k] for k in z.files}
-    except (OSError, ValueError, EOFError) as err:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
         raise ReadError(f"{path} cannot be read: {err}") from None
     state = State(*(get.get(f"s_{k}") for k in STATE_FIELDS))
     rates = Rates(force=get["r_force"], pe=float(get["r_pe"]),
@@ -64,6 +73,30 @@ def load(folder: Path) -> Checkpoint:
         if key.startswith("l") and "_" in key and key[1:key.index("_")].isdigit():
             lists.setdefault(int(key[1:key.index("_")]), {})[key[key.index("_") + 1:]] = v
     return Checkpoint(int(get["step"]), state, rates, watch, lists)
+
+
+def consistency_problem(folder: Path, scene, step: int) -> str | None:
+    """What makes checkpoint.npz unfit to continue ``scene`` from ``step`` (None: nothing): its step, the shapes
+    of its state against the scene's particles, non-finite values."""
+    try:
+        c = load(folder)
+    except (ReadError, KeyError, ValueError, TypeError) as err:
+        return f"{NAME} cannot be read: {err}"
+    n, d = scene.particles.n, scene.dimension
+    if c.step != step:
+        return f"{NAME} holds step {c.step}, its record step {step}"
+    for name in ("x", "v"):
+        a = getattr(c.state, name)
+        if a is None or a.shape != (n, d):
+            return (f"{NAME} holds {name} of shape {None if a is None else a.shape}, the scene {n} particles in "
+                    f"{d} dimensions")
+    for name in STATE_FIELDS:
+        a = getattr(c.state, name)
+        if a is not None and not np.all(np.isfinite(a)):
+            return f"{NAME} holds non-finite values of {name}"
+    if c.rates.force is None or c.rates.force.shape != (n, d):
+        return f"{NAME} holds no forces for the scene's {n} particles"
+    return None
 
 
 def list_state(nl) -> dict | None:

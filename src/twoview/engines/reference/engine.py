@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...checkpoint_record import PrefixHashes
 from ...monitor import Progress, check_energy, energy_scale
 from ...errors import EngineError
 from ...physics.kernels import check_kernel
@@ -184,6 +185,7 @@ def _time_loop(scene, stage: Path, progress: bool, checkpoint_every: int = 0, re
                 t.calls, t.isolated_max = 1, int(w["isolated_max"])  # past the first call's checks
             if k in c.lists:
                 checkpoint.restore_list(t.list, c.lists[k])
+    hashes = PrefixHashes()  # of the outputs up to each checkpoint, fed with what was written since the last
     with open(stage / "thermo.csv", "a" if resume else "w") as th, \
             open(stage / "traj.dump", "a" if resume else "w") as dump:
         if not resume:
@@ -205,7 +207,8 @@ def _time_loop(scene, stage: Path, progress: bool, checkpoint_every: int = 0, re
                      "released": float(box.periodic != scene.box.periodic), "isolated_max": system.isolated_max,
                      "thermo_bytes": th.tell(), "dump_bytes": dump.tell()}
             lists = {k: checkpoint.list_state(t.list) for k, t in enumerate(system.terms) if hasattr(t, "list")}
-            checkpoint.Checkpoint(step, s, r, watch, {k: v for k, v in lists.items() if v is not None}).save(stage)
+            checkpoint.Checkpoint(step, s, r, watch, {k: v for k, v in lists.items() if v is not None}).save(
+                stage, hashes)
 
         try:
             if not resume:

@@ -26,11 +26,11 @@ import numpy as np
 
 from .comparison import compare_runs, compare_to_dir
 from .errors import InputError, ReadError, RunWarning, warn
-from .rundir import read_summary, read_thermo
+from .rundir import read_summary, read_thermo, verify_recorded
 from .scene.loader import scene_to_toml
 from .scene.model import Scene
 from .scenes import builtin_scenes, load_scene
-from .trajio import Frame, iter_frames, last_frame, open_universe
+from .trajio import Frame, check_whole_lines, iter_frames, last_frame, open_universe
 from .workflows.run import run_scene
 
 # run settings that go through the typed overrides (the CLI's --dt, --time, ...), the rest through --set
@@ -105,6 +105,7 @@ class Run:
     def thermo(self) -> np.ndarray:
         """thermo.csv as a NumPy structured array: fields step (int64), time, ke, pe, etotal (totals), and any
         further columns the scene writes."""
+        verify_recorded(self.path, ("thermo.csv",))  # as summary.json records it, else ReadError
         cols = read_thermo(self.path)
         dtype = [(k, np.int64 if k == "step" else np.float64) for k in cols]
         out = np.empty(len(cols["step"]), dtype=dtype)
@@ -123,15 +124,21 @@ class Run:
 
     def frames(self) -> Iterator[Frame]:
         """The frames of traj.dump in step order, each sorted by particle id (twoview.trajio.Frame)."""
-        return iter_frames(self.path / "traj.dump")
+        return iter_frames(self._dump())
 
     def last_frame(self) -> Frame:
-        return last_frame(self.path / "traj.dump")
+        return last_frame(self._dump())
+
+    def _dump(self) -> Path:
+        """traj.dump, once checked against summary.json's record (ReadError if it differs)."""
+        verify_recorded(self.path, ("traj.dump",))
+        return self.path / "traj.dump"
 
     def universe(self, additional_columns=None):
         """traj.dump as an MDAnalysis Universe (float32 positions; see the README on reading output), with the
         masses of summary.json's ``masses_by_type``.  ``additional_columns``: True for every further column
         (rho, e, ...), or names (``"rho"`` or ``["rho", "e"]``)."""
+        check_whole_lines(self._dump())  # MDAnalysis would read a last number cut short as another
         return open_universe(self.path / "traj.dump", float(self.summary["dt"]), additional_columns,
                              masses_by_type=self.summary.get("masses_by_type"))
 

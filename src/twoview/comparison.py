@@ -14,7 +14,7 @@ import numpy as np
 
 from .errors import InputError, ReadError
 from .plotting import comparison_figure
-from .rundir import read_summary, read_thermo, require_keys, staged, write_json
+from .rundir import read_summary, read_thermo, require_keys, staged, verify_recorded, write_json
 from .space import minimum_image
 from .trajio import VECTOR_COLUMNS, iter_frames
 
@@ -57,6 +57,8 @@ def compare_runs(dir_a, dir_b, same_scene: bool = True) -> tuple[dict, dict]:
     dir_a, dir_b = Path(dir_a), Path(dir_b)
     keys = ("scene", "n_particles", "engine", "integrator", "steps", "status", "energy")
     sa, sb = (require_keys(read_summary(d), keys, d) for d in (dir_a, dir_b))
+    for d in (dir_a, dir_b):
+        verify_recorded(d)
     for d, s in ((dir_a, sa), (dir_b, sb)):
         if not isinstance(s["energy"], dict) or not isinstance(s["energy"].get("scale", 1.0), (int, float, type(None))):
             raise ReadError(f"{d / 'summary.json'}: energy is not an energy record")

@@ -179,15 +179,30 @@ def format_thermo_row(step: int, time: float, ke: float, pe: float) -> str:
 def read_thermo(run_dir: str | Path, whole_rows: bool = False) -> dict[str, np.ndarray]:
     """Columns of thermo.csv as float64 arrays (``step`` as int64).
 
-    ``whole_rows``: leave out a last row without its newline (one being written when the run was killed)."""
+    ``whole_rows``: leave out a last row without its newline (one being written when the run was killed);
+    without it such a row is refused (every row ends with a newline, so the file was cut, maybe inside a number
+    that would read as another).  A file that is not UTF-8 text, or a row of another length than the header,
+    is a ReadError."""
     path = Path(run_dir) / "thermo.csv"
     if not path.is_file():
         raise ReadError(f"{str(run_dir)!r} is not a run directory: it has no thermo.csv")
-    with path.open() as fh:
-        header = fh.readline().strip().split(",")
-        if header[: len(THERMO_COLUMNS)] != list(THERMO_COLUMNS):
-            raise ReadError(f"{path}: unexpected header {','.join(header)!r}")
-        rows = [line.split(",") for line in fh if line.strip() and (line.endswith("\n") or not whole_rows)]
+    try:
+        with path.open() as fh:
+            header = fh.readline().strip().split(",")
+            if header[: len(THERMO_COLUMNS)] != list(THERMO_COLUMNS):
+                raise ReadError(f"{path}: unexpected header {','.join(header)[:80]!r}")
+            lines = [line for line in fh if line.strip()]
+    except UnicodeDecodeError:
+        raise ReadError(f"{path} is not text (bytes that are not UTF-8): the file is damaged") from None
+    if lines and not lines[-1].endswith("\n"):
+        if not whole_rows:
+            raise ReadError(f"{path}: the last row is cut off ({lines[-1].strip()[:40]!r} has no end of line): "
+                            "the file is incomplete")
+        lines.pop()
+    rows = [line.split(",") for line in lines]
+    short = next((k for k, r in enumerate(rows) if len(r) != len(header)), None)
+    if short is not None:
+        raise ReadError(f"{path}: row {short + 1} has {len(rows[short])} fields, not the header's {len(header)}")
     try:
         data = np.array(rows, dtype=float).reshape(-1, len(header))
     except ValueError as err:
@@ -330,6 +345,42 @@ def read_summary(run_dir: str | Path) -> dict:
         if key in data and not (isinstance(data[key], int) and not isinstance(data[key], bool) and data[key] >= 0):
             raise ReadError(f"{path}: {key} = {data[key]!r} is not a whole number")
     return data
+
+
+_VERIFIED: dict = {}  # (path, size, mtime_ns, recorded sha256) of files found equal to their record
+
+
+def verify_recorded(run_dir: str | Path, names=("thermo.csv", "traj.dump")) -> None:
+    """Refuse (ReadError) a run directory whose files ``names`` differ from what its summary.json records
+    (``files``: bytes and sha256, written when the run finished): a file cut at a frame boundary, replaced or
+    appended to reads as a valid but different run, so every reader of a run directory checks this first.
+    A folder without summary.json or without a record of a file (a deck folder before ``twoview collect``, a
+    run written by hand) is not refused here; the readers still refuse a malformed file."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "summary.json").is_file():
+        return
+    files = read_summary(run_dir).get("files")
+    if not isinstance(files, dict):
+        return
+    for name in names:
+        if name not in files:
+            continue
+        rec, path = files[name], run_dir / name
+        size, digest = (rec.get("bytes"), rec.get("sha256")) if isinstance(rec, dict) else (None, None)
+        if isinstance(size, bool) or not isinstance(size, int) or not isinstance(digest, str):
+            raise ReadError(f"{run_dir / 'summary.json'}: the record of {name} is not {{bytes, sha256}}")
+        hint = f"the run directory was changed after the run (`twoview check {run_dir}` lists what differs)"
+        if not path.is_file():
+            raise ReadError(f"{path} is missing though summary.json records it: {hint}")
+        st = path.stat()
+        if st.st_size != size:
+            raise ReadError(f"{path} has {st.st_size} bytes, not the {size} summary.json records: {hint}")
+        key = (str(path.resolve()), st.st_size, st.st_mtime_ns, digest)
+        if key in _VERIFIED:
+            continue
+        if sha256_of(path) != digest:
+            raise ReadError(f"{path} differs from the file summary.json records (sha256): {hint}")
+        _VERIFIED[key] = True
 
 
 def require_keys(summary: dict, keys, run_dir) -> dict:

@@ -125,7 +125,10 @@ def write_frame(fh: IO[str], step: int, lo, hi, periodic, ids, types, x, v, extr
 
 def _header(fh, path: Path):
     """The next frame's (step, n, box flags, bounds (3, 2), column names), or None at the end of the file."""
-    line = fh.readline()
+    try:
+        line = fh.readline()
+    except UnicodeDecodeError:
+        raise _not_text(path) from None
     if not line:
         return None
     if not line.startswith("ITEM: TIMESTEP"):
@@ -138,6 +141,8 @@ def _header(fh, path: Path):
         flags = fh.readline().split()[3:6]
         bounds = np.array([[float(t) for t in fh.readline().split()[:2]] for _ in range(3)])
         names = fh.readline().split()[2:]
+    except UnicodeDecodeError:
+        raise _not_text(path) from None
     except (ValueError, IndexError) as err:
         raise ReadError(f"{path}: malformed frame header ({err})") from None
     return step, n, flags, bounds, names
@@ -150,12 +155,32 @@ def _open(path: str | Path) -> Path:
     return path
 
 
+def _not_text(path: Path) -> ReadError:
+    return ReadError(f"{path} is not a text dump (bytes that are not UTF-8 text): the file is damaged or not a "
+                     "LAMMPS dump")
+
+
+def check_whole_lines(path: str | Path) -> None:
+    """ReadError unless the dump is empty or ends with a complete line: every line a dump writer writes ends
+    with a newline, so a last line without one is a file cut inside a number (which would read as another
+    number)."""
+    path = _open(path)
+    with path.open("rb") as fh:
+        fh.seek(0, 2)
+        if fh.tell() == 0:
+            return
+        fh.seek(-1, 2)
+        if fh.read(1) != b"\n":
+            raise ReadError(f"{path} ends inside a line: its last frame is cut off")
+
+
 def iter_frames(path: str | Path, start: int = 0) -> Iterator[Frame]:
     """Stream frames of a dump file in float64, sorted by id (memory: one frame), from byte offset ``start``.
 
     A frame repeated at the start of a new LAMMPS ``run`` (same or earlier step) is skipped.  Column labels
     ``d_rho`` ... are named ``rho`` ... (:func:`column_name`)."""
     path = _open(path)
+    check_whole_lines(path)
     last_step = None
     with path.open() as fh:
         fh.seek(start)
@@ -163,6 +188,8 @@ def iter_frames(path: str | Path, start: int = 0) -> Iterator[Frame]:
             step, n, flags, bounds, names = head
             try:
                 data = np.loadtxt(fh, max_rows=n, ndmin=2) if n else np.zeros((0, len(names)))
+            except UnicodeDecodeError:  # before ValueError, its base class
+                raise _not_text(path) from None
             except ValueError as err:
                 raise ReadError(f"{path}: malformed frame ({err})") from None
             if data.shape != (n, len(names)) or "id" not in names:
@@ -187,8 +214,11 @@ def frame_steps(path: str | Path) -> np.ndarray:
         while (head := _header(fh, path)) is not None:
             steps.append(head[0])
             for _ in range(head[1]):
-                if not fh.readline():
-                    raise ReadError(f"{path}: frame at step {head[0]} is truncated")
+                try:
+                    if not fh.readline():
+                        raise ReadError(f"{path}: frame at step {head[0]} is truncated")
+                except UnicodeDecodeError:
+                    raise _not_text(path) from None
     return np.asarray(steps, dtype=np.int64)
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from ..neighbors import pairs_within
 from ..physics.column import lattice_sound_speed
 from ..physics.kernels import lucy_weight
+from ..rundir import verify_recorded
 from ..trajio import iter_frames
 
 
@@ -88,6 +89,7 @@ def column_series(scene, run_dir) -> dict:
     width = scene.box.lengths[0]
     out = {"time": [], "half_width": [], "void_count": [], "void_area": [], "evaporated": []}
     height = bulk = None
+    verify_recorded(run_dir, ("traj.dump",))
     for fr in iter_frames(run_dir / "traj.dump"):
         x = fr.x[:, :2]
         if fr.step <= at:

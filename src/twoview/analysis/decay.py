@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ReadError
+from ..rundir import verify_recorded
 from ..trajio import iter_frames
 
 
@@ -25,6 +26,7 @@ def sine_amplitude(x: np.ndarray, q: np.ndarray, k: float) -> float:
 
 def sine_amplitudes(run_dir, k: float, column: str = "e", axis: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(steps (F,), amplitudes (F,)) of every frame of the run's traj.dump, the wave along ``axis``."""
+    verify_recorded(run_dir, ("traj.dump",))
     path = Path(run_dir) / "traj.dump"
     steps, amps = [], []
     for fr in iter_frames(path):

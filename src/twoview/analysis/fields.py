@@ -36,6 +36,7 @@ import numpy as np
 from ..errors import InputError
 from ..neighbors import pairs_within
 from ..physics.kernels import lucy_weight
+from ..rundir import verify_recorded
 from .frames import dump_geometry, frame_times, pick_frames, run_masses, stream_frames
 
 
@@ -214,6 +215,7 @@ def fields_at_times(run_dir, grid: int = 64, times=None, h: float = 3.0) -> dict
     ``masses`` (N,), ``lo``, ``hi`` (2,), ``n`` and ``frames_in_trajectory``.
     """
     run_dir = Path(run_dir)
+    verify_recorded(run_dir, ("traj.dump",))
     geo = dump_geometry(run_dir / "traj.dump")
     masses = run_masses(run_dir, geo["types"])
     all_times = frame_times(run_dir)

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, ReadError
-from ..rundir import read_summary
-from ..trajio import frame_steps, iter_frames, open_universe
+from ..rundir import read_summary, verify_recorded
+from ..trajio import check_whole_lines, frame_steps, iter_frames, open_universe
 
 
 def run_masses(run_dir: str | Path, types: np.ndarray, masses=None) -> np.ndarray:
@@ -36,6 +36,8 @@ def run_masses(run_dir: str | Path, types: np.ndarray, masses=None) -> np.ndarra
 
 def dump_geometry(path: Path) -> dict:
     """Box of the first frame, read in float64 from the dump header: lo, hi (3,), periodic (3,)."""
+    path = Path(path)
+    verify_recorded(path.parent, (path.name,))  # the dump of a run directory, as its summary.json records it
     frames = iter_frames(path)
     try:
         first = next(frames, None)
@@ -60,9 +62,11 @@ def stream_frames(run_dir: str | Path, frames=None, every: int = 1):
     """
     run_dir = Path(run_dir)
     dt = float(read_summary(run_dir)["dt"])
+    verify_recorded(run_dir, ("traj.dump",))
     path = run_dir / "traj.dump"
     geo = dump_geometry(path)
     frame_steps(path)  # a frame cut off (a killed run) is refused here, before MDAnalysis reads past it
+    check_whole_lines(path)  # and a last number cut short, which MDAnalysis would read as another
     u = open_universe(path, dt)
     order = np.argsort(u.atoms.ids, kind="stable")
     lo = geo["lo"][:2]
@@ -81,7 +85,9 @@ def stream_frames(run_dir: str | Path, frames=None, every: int = 1):
 def frame_times(run_dir: str | Path) -> np.ndarray:
     """Time (step * dt) of every frame of the run's traj.dump, from the frame headers alone."""
     run_dir = Path(run_dir)
-    return frame_steps(run_dir / "traj.dump").astype(float) * float(read_summary(run_dir)["dt"])
+    dt = float(read_summary(run_dir)["dt"])
+    verify_recorded(run_dir, ("traj.dump",))
+    return frame_steps(run_dir / "traj.dump").astype(float) * dt
 
 
 def pick_frames(times_all: np.ndarray, times=None) -> list[int]:
@@ -100,6 +106,7 @@ def pick_frames(times_all: np.ndarray, times=None) -> list[int]:
 def snapshots(run_dir, dt: float, times) -> list:
     """(time, positions (N, 2)) of the frames nearest each of ``times``."""
     frames = {}
+    verify_recorded(run_dir, ("traj.dump",))
     for fr in iter_frames(Path(run_dir) / "traj.dump"):
         t = fr.step * dt
         for want in times:

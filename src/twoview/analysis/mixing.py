@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ReadError
-from ..rundir import read_summary
+from ..rundir import read_summary, verify_recorded
 from ..trajio import iter_frames
 from .frames import run_masses
 
@@ -46,6 +46,7 @@ def interpenetration_series(run_dir, h: float) -> dict:
     and the masses of the run's summary (``masses_by_type``; 1 for a run directory without that record)."""
     run_dir = Path(run_dir)
     dt = float(read_summary(run_dir)["dt"])
+    verify_recorded(run_dir, ("traj.dump",))
     t, values, last, masses = [], [], None, None
     for fr in iter_frames(run_dir / "traj.dump"):
         if masses is None or masses.size != fr.types.size:

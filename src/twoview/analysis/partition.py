@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ReadError
-from ..rundir import read_summary, read_thermo
+from ..rundir import read_summary, read_thermo, verify_recorded
 from .series import PLATEAU_TAIL, plateau, plateau_window
 
 # The expanded (final) state at the top level; the compressed start under "initial".
@@ -37,6 +37,7 @@ def energy_partition(run_dir: str | Path, tail: float = PLATEAU_TAIL) -> dict:
     (:data:`MEAN_FIELD`) for comparison.
     """
     summary = read_summary(run_dir)
+    verify_recorded(run_dir, ("thermo.csv",))
     thermo = read_thermo(run_dir)
     try:
         n = int(summary["n_particles"])

@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ReadError
-from ..rundir import read_summary
+from ..rundir import read_summary, verify_recorded
 from ..trajio import frame_steps, iter_frames
 
 BALL_TYPE = 2
@@ -52,6 +52,8 @@ SOLID_COLUMNS = ("ep", "sxx", "syy", "szz", "sxy", "seq")
 # ---------------------------------------------------------------- reading a run
 
 def _dump(run_dir) -> Path:
+    """The run's traj.dump, once checked against summary.json's record (twoview.rundir.verify_recorded)."""
+    verify_recorded(run_dir, ("traj.dump",))
     return Path(run_dir) / "traj.dump"
 
 

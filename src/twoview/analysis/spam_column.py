@@ -61,6 +61,7 @@ from ..neighbors import pairs_within
 from ..physics.kernels import kernel_self, lucy_weight
 from ..physics.spam import density_sum
 from ..physics.spam_column import column_depth, density_at_depth
+from ..rundir import verify_recorded
 from ..trajio import frame_steps, iter_frames, last_frame
 
 
@@ -316,6 +317,7 @@ def frame_pressure_maps(run_dir, m, h: float, times, window, cells, dt: float) -
     The density is the dump's ``rho`` column when it has one, else :func:`summation_density` in the frame's
     box.  Returns [(time of the frame, x (N, 2), rho (N,), :func:`pressure_grid` dict)], one per requested time,
     in the order asked."""
+    verify_recorded(run_dir, ("traj.dump",))
     path = Path(run_dir) / "traj.dump"
     steps = np.unique(frame_steps(path))
     if steps.size == 0:
@@ -349,6 +351,7 @@ GRID_PER_WIDTH = 64  # grid cells per column width W (common to every size)
 def check_column(scene, run_dir):
     if scene.builder != "spam-column":
         raise InputError(f"{run_dir} is a run of {scene.name}, not of a spam-column scene")
+    verify_recorded(run_dir, ("traj.dump",))
 
 
 def geometry_of(scene) -> dict:
@@ -382,6 +385,7 @@ def stage_times(scene) -> list[float]:
 
 
 def _frame_at(run_dir: Path, step: int):
+    verify_recorded(run_dir, ("traj.dump",))
     for fr in iter_frames(run_dir / "traj.dump"):
         if fr.step == step:
             return fr

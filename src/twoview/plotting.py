@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .plotting_review import FLOOR, mark_exact_zeros, reveal_equal_series
 
 # keywords of pyplot.subplots that lay out the axes (Figure.subplots); the others are the figure's
 _SUBPLOTS_KEYWORDS = ("sharex", "sharey", "squeeze", "width_ratios", "height_ratios", "subplot_kw", "gridspec_kw")
@@ -48,19 +49,25 @@ def _plt() -> type[Figures]:
 
 
 def save(fig, path: Path, tight: bool = True) -> None:
-    """Lay out (unless the caller did) and write the PNG."""
+    """Show what would hide (an equal series under another, exact zeros at the floor of a log axis: see
+    twoview.plotting_review), lay out (unless the caller did) and write the PNG."""
+    reveal_equal_series(fig)
+    mark_exact_zeros(fig)
     if tight:
         fig.tight_layout()
     fig.savefig(path, dpi=110)
 
 
-def floor_log(a, floor=1e-18):
-    """|a| with zeros lifted to ``floor`` so that a log axis can show them."""
-    return np.maximum(np.abs(np.asarray(a, float)), floor)
+def floor_log(a, floor=FLOOR):
+    """|a| with exact zeros lifted to ``floor`` so that a log axis can show them (save marks each one "exact 0");
+    the other values as they are."""
+    a = np.abs(np.asarray(a, float))
+    return np.where(a == 0, floor, a)
 
 
-def comparison_figure(path: Path, series: dict, labels: tuple[str, str]) -> None:
-    """Position, velocity and energy differences between two runs against time."""
+def comparison_figure(path: Path, series: dict, labels: tuple[str, str], events=()) -> None:
+    """Position, velocity and energy differences between two runs against time; ``events``: (time, label) each,
+    drawn as a labelled vertical dashed line on both panels (e.g. a release where the energies part)."""
     plt = _plt()
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
     t = series["frame_time"]
@@ -74,6 +81,12 @@ def comparison_figure(path: Path, series: dict, labels: tuple[str, str]) -> None
     ax[1].set_xlabel("time")
     ax[1].set_ylabel("|E_a - E_b|")
     ax[1].set_title("total-energy difference")
+    for when, text in events:
+        for a in ax:
+            a.axvline(when, color="0.35", ls="--", lw=0.9, zorder=0, label=text)
+    if events:
+        ax[0].legend(fontsize=8)
+        ax[1].legend(fontsize=8)
     fig.suptitle(f"{labels[0]}  vs  {labels[1]}", fontsize=9)
     save(fig, path)
 
@@ -234,7 +247,9 @@ def table_study_figure(path: Path, rows: list, exact: dict, tolerance: float, ti
         ax[1].semilogx(pts, [1e3 * r["seconds_per_step"] for r in sel], "o-", color=f"C{k}", ms=4,
                        label=f"{style}, {spacing}")
     ax[0].axhline(tolerance, color="k", ls="--", lw=0.8, label=f"tolerance {tolerance:g}")
-    ax[0].axhline(max(exact["force_max_rel_error"], 1e-18), color="gray", ls=":", lw=0.8, label="exact expression")
+    exact_error = float(exact["force_max_rel_error"])
+    ax[0].axhline(float(floor_log(exact_error)), color="gray", ls=":", lw=0.8,
+                  label="exact expression" + (f" (error exact 0, drawn at {FLOOR:g})" if exact_error == 0 else ""))
     ax[1].axhline(1e3 * exact["seconds_per_step"], color="gray", ls=":", lw=0.8, label="exact expression")
     ax[0].set_xlabel("table points")
     ax[0].set_ylabel("|dF| / rms |F|")

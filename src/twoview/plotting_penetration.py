@@ -146,7 +146,7 @@ def wave_figure(fronts: dict, out_png, exact: dict | None = None, title: str = "
         ax[1].errorbar(np.arange(len(names)), ratios, yerr=errors, fmt="o", capsize=4)
         ax[1].axhline(0.0, color="k", lw=0.6)
         ax[1].set_xticks(np.arange(len(names)))
-        ax[1].set_xticklabels(names, fontsize=8)
+        ax[1].set_xticklabels([n.replace(" ", "\n") for n in names], fontsize=8)  # one word a line: they fit
         ax[1].set_xlim(-0.6, len(names) - 0.4)
         ax[1].ticklabel_format(axis="y", useOffset=False)
         for k, r in enumerate(ratios):

@@ -73,23 +73,41 @@ def fig10_figure(path: Path, panels: dict, window, title: str = "") -> None:
 def hydrostatic_figure(path: Path, curves: dict) -> None:
     """Density against the exact depth (mass coordinate) for each size, with the exact hydrostatic curve;
     ``curves`` label -> :func:`twoview.analysis.spam_column.hydrostatic_deviation` dict.  Right: the deviation
-    rho - rho_exact; bulk particles drawn solid, excluded layers faded."""
+    rho - rho_exact; bulk particles drawn solid, the particles of the excluded layers (near the top and the floor)
+    in an opaque light tint of the same colour over a grey band.  No alpha: the particles of one lattice row share
+    one depth, and a row of dots at alpha 0.25 adds up to an opaque dot."""
+    from matplotlib.colors import to_rgb
+
     plt = _plt()
     fig, ax = plt.subplots(1, 2, figsize=(10, 4.2))
     smax = 0.0
+    bands = []
     for n, (label, res) in enumerate(curves.items()):
         s, rho, exact, bulk = res["s"], res["rho"], res["rho_exact"], np.asarray(res["bulk"], bool)
         color = f"C{n % 10}"
+        light = tuple(0.3 * c + 0.7 for c in to_rgb(color))  # 70 % of the way to white
         size = max(1.0, min(8.0, 3000.0 / max(len(s), 1)))
-        ax[0].scatter(s[~bulk], rho[~bulk], s=size, color=color, alpha=0.25, linewidths=0)
-        ax[0].scatter(s[bulk], rho[bulk], s=size, color=color, linewidths=0,
+        ax[0].scatter(s[~bulk], rho[~bulk], s=size, color=light, linewidths=0, gid="excluded")
+        ax[0].scatter(s[bulk], rho[bulk], s=size, color=color, linewidths=0, gid="bulk",
                       label=f"N = {label} (bulk max |drho| = {res['max_abs']:.2g})")
-        ax[1].scatter(s[~bulk], (rho - exact)[~bulk], s=size, color=color, alpha=0.25, linewidths=0)
-        ax[1].scatter(s[bulk], (rho - exact)[bulk], s=size, color=color, linewidths=0, label=f"N = {label}")
+        ax[1].scatter(s[~bulk], (rho - exact)[~bulk], s=size, color=light, linewidths=0, gid="excluded")
+        ax[1].scatter(s[bulk], (rho - exact)[bulk], s=size, color=color, linewidths=0, gid="bulk",
+                      label=f"N = {label}")
         if len(s):
             order = np.argsort(s)
             ax[0].plot(s[order], exact[order], "k-", lw=0.8, zorder=3)
             smax = max(smax, float(s.max()))
+        if bulk.any() and (~bulk).any():
+            bands.append((float(s[bulk].min()), float(s[bulk].max()), float(s.min()), float(s.max())))
+    if bands:  # the excluded layers of the first size (the others' lie within a spacing of them)
+        b0, b1, s0, s1 = bands[0]
+        for a in ax:
+            labelled = False
+            for x0, x1 in ((s0, b0), (b1, s1)):
+                if x1 > x0:
+                    a.axvspan(x0, x1, color="0.92", zorder=0, lw=0,
+                              label=None if labelled else "excluded layers (light dots)")
+                    labelled = True
     ax[0].plot([], [], "k-", lw=0.8, label="exact: (2 + sqrt(1 + 6 g s)) / 3")
     ax[0].set_xlabel("depth s carrying the mass above")
     ax[0].set_ylabel("density")
@@ -99,7 +117,7 @@ def hydrostatic_figure(path: Path, curves: dict) -> None:
     ax[1].set_xlabel("depth s")
     ax[1].set_ylabel("rho - rho_exact")
     ax[1].legend(fontsize=7)
-    ax[1].set_title("deviation (faded: within the excluded layers)", fontsize=9)
+    ax[1].set_title("deviation (light dots on grey: the excluded layers)", fontsize=9)
     if smax > 0:
         for a in ax:
             a.set_xlim(0.0, 1.02 * smax)

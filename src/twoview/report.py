@@ -22,6 +22,11 @@ KIND_MEANING = {
     "range": "ranges: lo ≤ value ≤ hi",
 }
 
+# How every figure draws what would otherwise hide (twoview.plotting.save, twoview.plotting_review).
+FIGURE_CONVENTIONS = ("<p class='src'>In the figures a downward triangle on the bottom of a log axis marks an exact "
+                      "0 (drawn at 1e-18; the legend says \u201cexact 0\u201d), and a series equal to another to "
+                      "within a pixel is drawn dashed on top of it, its legend entry saying which one it equals.</p>")
+
 STYLE = """
 body { font-family: sans-serif; max-width: 1150px; margin: 2em auto; padding: 0 1em; color: #222; line-height: 1.35; }
 h2 { margin-top: 1.6em; border-bottom: 1px solid #ccc; } h3 { margin-bottom: 0.3em; }
@@ -365,7 +370,7 @@ def render_html(record: dict, figures: list[tuple[str, Path]], notes: list[str],
     advice_html = ("<h2>Speed and accuracy: advice from these runs</h2><ul>"
                    + "".join(f"<li>{e(a)}</li>" for a in advice) + "</ul>") if advice else ""
     versions = ", ".join(f"{e(k)} {e(str(v))}" for k, v in record.get("versions", {}).items())
-    figs = ("<h2>Figures</h2>" + _figures(figures)) if figures else ""
+    figs = ("<h2>Figures</h2>" + FIGURE_CONVENTIONS + _figures(figures)) if figures else ""
     tabs = ("<h2>Tables</h2>" + "".join(_table(t) for t in tables)) if tables else ""
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(title)}</title>

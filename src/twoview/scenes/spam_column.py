@@ -312,8 +312,30 @@ def _report(ctx) -> ValidationReport:
         extra.setdefault("clumping", {})[str(n)] = {f"{k:g}": v for k, v in cells.items()}
     if "short-reference" in ctx.runs and "short-lammps" in ctx.runs:
         a, b = ctx.runs["short-reference"], ctx.runs["short-lammps"]
-        comparison_figure(ctx.figures_dir / "step_for_step.png", ctx.compare(a, b)[1],
-                          ("reference/verlet", "lammps/verlet"))
-        figures.append(("Step for step with the surface energy on: 20 damped steps, the release, 30 free steps",
-                        "step_for_step.png"))
+        series = ctx.compare(a, b)[1]
+        release = a.scene.parameters["equilibration"]
+        comparison_figure(ctx.figures_dir / "step_for_step.png", series, ("reference/verlet", "lammps/verlet"),
+                          events=[(release, f"release, t = {release:g}")])
+        figures.append((_step_for_step_caption(series, release), "step_for_step.png"))
     return ValidationReport(figures=figures, notes=notes, extra=extra)
+
+
+def _step_for_step_caption(series: dict, release: float) -> str:
+    """The caption of the step-for-step figure, with the energy difference's jump at the release measured."""
+    t, de = np.asarray(series["thermo_time"], float), np.asarray(series["energy_difference"], float)
+    t_pos = np.asarray(series["frame_time"], float)
+    dx = np.asarray(series["position_difference"], float)
+    text = "Step for step with the surface energy on: 20 damped steps, the release (dashed), 30 free steps."
+    before, after = de[t < release - 1e-9], de[t > release + 1e-9]
+    if before.size and after.size:
+        moved = dx[t_pos > release].max() if (t_pos > release).any() else 0.0
+        text += (f" The energy difference jumps at the release from {before.max():.2g} to {after[-1]:.3g} and stays "
+                 f"there (it varies by {np.ptp(after):.1g} over the free steps) while the positions keep agreeing "
+                 f"(max |dx| {moved:.1g}): two energy accounts, not a drift. The reference integrates each particle's "
+                 "internal energy e, which keeps its value when the particles at the new edges lose their neighbours "
+                 "across the cut; LAMMPS's energy holds the adiabat sum m (rho - 1)^2 / 2 of the densities, which "
+                 "change there at once (without the surface energy the reference's total is continuous at the "
+                 "release and LAMMPS's drops by the jump). LAMMPS writes its row of the release step before its "
+                 "change_box, so its part of the jump shows one step later. Before the release the two accounts "
+                 "part slowly under the damping.")
+    return text

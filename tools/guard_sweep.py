@@ -3,13 +3,14 @@
 Each run is a small `twoview run` with a timestep far beyond the scene's stable one.  Whether it really blew
 up is judged here from the run's own files, independently of the status twoview gave it:
 
-* thermo.csv: a non-finite value, or a total energy more than JUDGE_FACTOR energy scales away from the first
-  row's (the scale is max(|E0|, |K0| + |Phi0|), as twoview's watch uses; the factor leaves room for the work
-  of a kinetic-energy control, which changes E by at most about K);
+* thermo.csv: a non-finite value, or a total energy more than one energy scale away from the first row's
+  (the scale is max(|E0|, |K0| + |Phi0|), the bound twoview's watch applies); in a scene with a kinetic-energy
+  control, whose work changes E legitimately, more than JUDGE_FACTOR scales;
 * log.lammps / lammps.out: LAMMPS's own signs of a blow-up (lost atoms, non-numeric coordinates, fix halt's
   energy condition met inside the run).
 
-A run with a change between 1 and JUDGE_FACTOR scales and no other sign is "unclear" and listed.  The table
+A controlled run with a change between 1 and JUDGE_FACTOR scales and no other sign is "unclear" and listed.
+``--rejudge`` judges the run directories of an earlier sweep again (results.json) without running anything.  The table
 counts, per engine path: runs, blow-ups, how many of them ended `unstable` with exit 3, wrong codes (a blow-up
 with another status or code) and false `ok` (a blow-up reported ok).
 
@@ -84,7 +85,7 @@ def cases(only=None):
     return [c for c in out if only is None or c["scene"] in only]
 
 
-def judge(run: Path) -> tuple[str, str]:
+def judge(run: Path, controlled: bool = False) -> tuple[str, str]:
     """("blew" | "stable" | "unclear" | "no-output", why), from the run's files only."""
     for name in ("log.lammps", "lammps.out"):
         p = run / name
@@ -111,7 +112,7 @@ def judge(run: Path) -> tuple[str, str]:
     e0, k0, p0 = rows[0][4], rows[0][2], rows[0][3]
     scale = max(abs(e0), abs(k0) + abs(p0)) or 1.0
     worst = max(abs(r[4] - e0) for r in rows) / scale
-    if worst > JUDGE_FACTOR:
+    if worst > (JUDGE_FACTOR if controlled else 1.0):
         return "blew", f"|E - E0| up to {worst:.3g} scales"
     if worst > 1.0:
         return "unclear", f"|E - E0| up to {worst:.3g} scales"
@@ -135,7 +136,7 @@ def one(case, out: Path, twoview: list[str], timeout: float) -> dict:
             status = json.loads((run / "summary.json").read_text()).get("status")
         except ValueError:
             status = "unreadable"
-    verdict, why = judge(run) if run.is_dir() else ("no-output", "no run directory")
+    verdict, why = judge(run, case["scene"] in CONTROL_SCENES) if run.is_dir() else ("no-output", "no run directory")
     return {**{k: v for k, v in case.items() if k != "args"}, "name": name, "exit": code, "status": status,
             "verdict": verdict, "why": why, "stderr": err[-1] if err else "", "seconds": time.perf_counter() - t0,
             "command": shlex.join(cmd)}
@@ -168,15 +169,22 @@ def main(argv=None) -> int:
     ap.add_argument("--twoview", default=f"{sys.executable} -m twoview")
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--timeout", type=float, default=180.0)
+    ap.add_argument("--rejudge", action="store_true", help="judge the runs of an earlier sweep in --out again")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
-    todo = cases(a.only)
-    results = []
-    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, min(a.jobs, 2))) as pool:
-        for r in pool.map(lambda c: one(c, a.out, shlex.split(a.twoview), a.timeout), todo):
-            results.append(r)
-            print(f"{r['name']:70} exit {r['exit']!s:7} {r['status']!s:11} {r['verdict']:9} {r['why']}",
-                  flush=True)
+    if a.rejudge:
+        results = json.loads((a.out / "results.json").read_text())
+        for r in results:
+            run = a.out / "runs" / r["name"]
+            r["verdict"], r["why"] = judge(run, r["scene"] in CONTROL_SCENES) if run.is_dir() else \
+                ("no-output", "no run directory")
+    else:
+        results = []
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, min(a.jobs, 2))) as pool:
+            for r in pool.map(lambda c: one(c, a.out, shlex.split(a.twoview), a.timeout), cases(a.only)):
+                results.append(r)
+                print(f"{r['name']:70} exit {r['exit']!s:7} {r['status']!s:11} {r['verdict']:9} {r['why']}",
+                      flush=True)
     (a.out / "results.json").write_text(json.dumps(results, indent=1))
     text, tot = table(results)
     bad = [r for r in results if r["exit"] != 2 and r["verdict"] == "blew"

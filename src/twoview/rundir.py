@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime
+import fcntl
 import fnmatch
 import hashlib
 import json
@@ -49,7 +50,26 @@ def check_output_dir(path: str | Path) -> Path:
     if full:
         what = "another run" if (path / "summary.json").exists() else "files"
         raise InputError(f"output directory {str(path)!r} already holds {what}; choose a new -o or remove it")
+    if exists:  # an empty directory: the run is assembled beside it and takes its place
+        problem = _empty_dir_problem(path)
+        if problem:
+            raise InputError(f"output directory {str(path)!r} {problem}")
     return path
+
+
+def _empty_dir_problem(path: Path) -> str | None:
+    """Why an existing empty output directory cannot be replaced by the run (None: it can).  A directory the
+    user may not write is refused rather than replaced by a writable one (its mode is the user's decision); a
+    mount point cannot be replaced (the run is assembled beside it, on the parent's file system)."""
+    if not (path.stat().st_mode & 0o200) or not os.access(path, os.W_OK | os.X_OK):  # the mode, even for root
+        return "is not writable: twoview does not replace it by a writable one; make it writable or choose another -o"
+    try:
+        if os.stat(path).st_dev != os.stat(path.resolve().parent).st_dev or os.path.ismount(path):
+            return (f"is a mount point: a run is assembled beside its output and moved into place, which cannot "
+                    f"replace a mount point; write into a new folder inside it (-o {str(path / 'run')!r})")
+    except OSError as err:
+        return f"cannot be inspected: {err.strerror or err}"
+    return None
 
 
 def _alive(pid: int) -> bool:
@@ -69,29 +89,46 @@ def _pid_of(name: str) -> int | None:
         return None
 
 
-def _take_lock(lock: Path, target: Path) -> None:
-    """Hold ``lock`` for this process, or refuse at once when a live twoview process holds it; the staging
-    folders of dead runs to the same target are removed."""
-    for attempt in range(2):
+def _take_lock(lock: Path, target: Path) -> int:
+    """Hold ``lock`` for this process (an exclusive ``flock`` on it, which the kernel drops when the process
+    dies, so a lock left by a SIGKILLed run never blocks), or refuse at once when another process holds it; the
+    staging folders of dead runs to the same target are removed.  Returns the lock's open descriptor, held
+    until the run is done (:func:`_release_lock`)."""
+    for _ in range(10):
+        fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
             try:
-                holder = int(lock.read_text().strip() or 0)
+                holder = int(os.pread(fd, 32, 0).decode().strip() or 0)
             except (OSError, ValueError):
                 holder = 0
-            if holder and holder != os.getpid() and _alive(holder):
-                raise InputError(f"another twoview run (pid {holder}) is writing {str(target)!r}; wait for it "
-                                 "or choose another -o") from None
-            lock.unlink(missing_ok=True)  # left by a run that died
-            continue
-        with os.fdopen(fd, "w") as fh:
-            fh.write(f"{os.getpid()}\n")
-        break
+            os.close(fd)
+            who = f" (pid {holder})" if holder else ""
+            raise InputError(f"another twoview run{who} is writing {str(target)!r}; wait for it or choose "
+                             "another -o") from None
+        try:  # the holder that just finished removed the file it locked: hold the one now at the path
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            break
+        os.close(fd)
+    else:
+        raise InputError(f"cannot take the lock {lock.name} beside {str(target)!r}: it keeps being replaced")
     for old in target.parent.glob(f".{target.name}.partial-*"):
         pid = _pid_of(old.name)
         if pid is not None and not _alive(pid) and not (old / "resume.json").is_file():
             shutil.rmtree(old, ignore_errors=True)
+    return fd
+
+
+def _release_lock(lock: Path, fd: int) -> None:
+    """Remove the lock file, then let it go (a process that opened it meanwhile sees it gone and retries)."""
+    lock.unlink(missing_ok=True)
+    os.close(fd)
 
 
 # what checkpointing leaves in the staging folder, removed when the run completes (glob patterns)
@@ -112,22 +149,27 @@ def resumable_stages(path: str | Path) -> list[Path]:
 
 @contextlib.contextmanager
 def staged(path: str | Path, resumable: bool = False, adopt: Path | None = None):
-    """Yield a fresh staging folder; on success move it to ``path``, on failure remove it.
+    """Yield a fresh staging folder; on success move it to ``path``, on failure remove it (unless adopted).
 
     A lock file ``.NAME.lock`` beside the target makes a second run to the same output refuse at once; staging
     folders ``.NAME.partial-PID`` of runs that died (SIGKILL) are removed when the next run takes the lock,
     unless they can be resumed (they hold resume.json): then a new run refuses and names ``twoview resume``.
     ``resumable``: on Ctrl-C or SIGTERM keep the staging folder (its checkpoint continues the run).
-    ``adopt``: continue in that existing staging folder (``twoview resume``), renamed for this process."""
+    ``adopt``: continue in that existing staging folder (``twoview resume``), renamed for this process; an
+    adopted folder is never removed (a failed resume leaves the stopped run as it was continued so far).
+    The output is checked again once the lock is held, so a run that waited for another to the same output
+    refuses before it computes anything; a finished run that cannot be moved into place is removed, never
+    left as a hidden copy."""
     path = check_output_dir(path).resolve()
     lock = path.parent / f".{path.name}.lock"
     stage = path.parent / f".{path.name}.partial-{os.getpid()}"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        _take_lock(lock, path)
+        fd = _take_lock(lock, path)
     except OSError as err:
         raise InputError(f"cannot write {str(path)!r}: {err.strerror or err}") from None
     try:
+        check_output_dir(path)  # again, holding the lock: a run that held it before may have just finished
         left = [d for d in resumable_stages(path) if d != adopt]
         if left:
             raise InputError(f"a stopped run to {str(path)!r} can be continued: `twoview resume {path}` "
@@ -155,12 +197,28 @@ def staged(path: str | Path, resumable: bool = False, adopt: Path | None = None)
         for pattern in RESUME_FILES:
             for p in stage.glob(pattern):
                 p.unlink(missing_ok=True)
-        check_output_dir(path)
-        if path.exists():
-            path.rmdir()
-        stage.rename(path)
+        try:
+            _move_into_place(stage, path)
+        except (OSError, InputError) as err:
+            if adopt is None:  # this process made it: no hidden copy is left behind
+                shutil.rmtree(stage, ignore_errors=True)
+            why = err if isinstance(err, InputError) else f"cannot write {str(path)!r}: {err.strerror or err}"
+            raise InputError(f"{why} (the finished run could not be moved into place"
+                             + (f"; it stays in {stage.name})" if adopt is not None else ")")) from None
     finally:
-        lock.unlink(missing_ok=True)
+        _release_lock(lock, fd)
+
+
+def _move_into_place(stage: Path, path: Path) -> None:
+    """Rename the finished stage to ``path``; an empty directory there gives way, its mode kept."""
+    check_output_dir(path)
+    mode = None
+    if path.exists():
+        mode = path.stat().st_mode & 0o7777
+        path.rmdir()
+    stage.rename(path)
+    if mode is not None:
+        os.chmod(path, mode)
 
 
 def output_steps(steps: int, every: int) -> np.ndarray:

@@ -27,7 +27,7 @@ def test_scene_numbers_go_through_unchanged():
 
 
 @pytest.mark.parametrize("kwargs, match", [({"n": 255}, "perfect square"), ({"nonsense": 1}, "nonsense"),
-                                           ({"n": [1]}, "number, a bool or a string"),
+                                           ({"n": [1]}, "n must be an integer"),
                                            ({"lammps": {"potential": "spline"}}, "potential")])
 def test_scene_errors_are_the_typed_input_errors(kwargs, match):
     with pytest.raises(InputError, match=match):

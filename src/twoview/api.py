@@ -18,12 +18,14 @@ warnings are :class:`~twoview.errors.RunWarning`.  ``repr(scene)`` is one line, 
 
 from __future__ import annotations
 
-import math
+import os
 from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
 
+from .api_arguments import (bool_argument, choice_argument, int_argument, options_argument, path_argument,
+                            strings_argument)
 from .comparison import compare_runs, compare_to_dir
 from .errors import InputError, ReadError, RunWarning, warn
 from .rundir import read_summary, read_thermo, verify_recorded
@@ -32,25 +34,6 @@ from .scene.model import Scene
 from .scenes import builtin_scenes, load_scene
 from .trajio import Frame, check_whole_lines, iter_frames, last_frame, open_universe
 from .workflows.run import run_scene
-
-# run settings that go through the typed overrides (the CLI's --dt, --time, ...), the rest through --set
-RUN_SETTINGS = ("integrator", "dt", "time", "steps", "thermo_every", "dump_every")
-
-
-def _set_text(key: str, value: Any) -> str:
-    """``key=value`` as ``--set`` takes it, for a Python value (bool, int, float or str)."""
-    if isinstance(value, bool):
-        return f"{key}={'true' if value else 'false'}"
-    if isinstance(value, (int, np.integer)):
-        return f"{key}={int(value)}"
-    if isinstance(value, (float, np.floating)):
-        if not math.isfinite(float(value)):
-            raise InputError(f"{key} must be a finite number, got {value!r}")
-        return f"{key}={float(value)!r}"  # repr: the same float back
-    if isinstance(value, str):
-        return f"{key}={value}"
-    raise InputError(f"{key} must be a number, a bool or a string, got {type(value).__name__}")
-
 
 def scenes() -> list[str]:
     """The names of the built-in scenes."""
@@ -70,19 +53,24 @@ def scene(spec: str, *, lammps: dict | None = None, sets: tuple[str, ...] | list
 
     Keyword arguments are the scene's parameters (``n=1024``), common keys (``title=...``) and the run settings
     ``integrator``, ``dt``, ``time``, ``steps``, ``thermo_every``, ``dump_every``; ``lammps={"potential":
-    "table"}`` sets LAMMPS options; ``sets`` takes ``--set`` strings as they are.  Unknown keys and bad values
-    raise InputError naming the key and what it accepts."""
-    overrides = {k: values.pop(k) for k in RUN_SETTINGS if k in values}
-    texts = [_set_text(k, v) for k, v in values.items()]
-    texts += [_set_text(f"lammps.{k}", v) for k, v in (lammps or {}).items()]
-    return load_scene(spec, [*texts, *sets], overrides)
+    "table"}`` sets LAMMPS options; ``sets`` takes ``--set`` strings as they are (keyword values win over them).
+    Values are typed as in a scene file (``n=8``, not ``n="8"`` or ``n=8.0``).  Unknown keys, bad values and
+    arguments of the wrong type raise InputError naming the key and what it accepts."""
+    if not isinstance(spec, (str, os.PathLike)) or isinstance(spec, bytes):
+        raise InputError(f"spec must be a built-in scene name or a path to a .toml file, got {spec!r} "
+                         f"({type(spec).__name__})")
+    typed = {**values, **{f"lammps.{k}": v for k, v in options_argument("lammps", lammps).items()}}
+    for key, value in typed.items():
+        if value is None:
+            raise InputError(f"{key} = None is not a value: leave the argument out for the scene's own")
+    return load_scene(str(spec), strings_argument("sets", sets), typed)
 
 
 class Run:
     """A run directory: ``summary`` (summary.json), ``thermo`` (thermo.csv as a structured array), frames."""
 
     def __init__(self, path: str | Path):
-        self.path = Path(path)
+        self.path = path_argument("path", path)
         if not (self.path / "summary.json").is_file():
             raise ReadError(f"{self.path} is not a run directory (no summary.json): make one with twoview run, or "
                             "twoview collect after a bare lmp run")
@@ -158,6 +146,12 @@ def run(scene: Scene, engine: str, out: str | Path, *, np_ranks: int = 1, thread
     drift, an engine's caveat; ``summary["warnings"]``) come as :class:`~twoview.errors.RunWarning`."""
     if not isinstance(scene, Scene):
         raise InputError(f"run needs a scene from twoview.scene(...), got {type(scene).__name__}")
+    engine = choice_argument("engine", engine, ("lammps", "reference"))
+    out = path_argument("out", out)
+    np_ranks = int_argument("np_ranks", np_ranks, ge=1)
+    checkpoint_every = int_argument("checkpoint_every", checkpoint_every, ge=0)
+    progress, integrator_fixed = bool_argument("progress", progress), bool_argument("integrator_fixed",
+                                                                                      integrator_fixed)
     if threads is not None:
         if engine != "lammps":
             raise InputError("threads applies to the lammps engine only; the reference engine runs on one core")
@@ -179,16 +173,17 @@ def load_scene_with_threads(scene: Scene, threads: int) -> Scene:
     return dataclasses.replace(scene, lammps=dataclasses.replace(scene.lammps, threads=n))
 
 
-def _dir(r: Run | str | Path) -> Path:
-    return r.path if isinstance(r, Run) else Path(r)
+def _dir(r: Run | str | Path, name: str = "run") -> Path:
+    return r.path if isinstance(r, Run) else path_argument(f"{name} (a Run or a run directory)", r)
 
 
 def compare(a: Run | str | Path, b: Run | str | Path, out: str | Path | None = None) -> dict:
     """Compare two runs of one scene, as ``twoview compare``: the comparison record (largest position, velocity
     and energy differences, the series); with ``out`` also comparison.json and comparison.png there."""
+    a, b = _dir(a, "a"), _dir(b, "b")
     if out is not None:
-        return compare_to_dir(_dir(a), _dir(b), out)
-    return compare_runs(_dir(a), _dir(b))[0]
+        return compare_to_dir(a, b, path_argument("out", out))
+    return compare_runs(a, b)[0]
 
 
 def validate(spec: str, out: str | Path, *, quick: bool = False, sets: tuple[str, ...] | list[str] = (),
@@ -197,4 +192,7 @@ def validate(spec: str, out: str | Path, *, quick: bool = False, sets: tuple[str
     validate``; returns the report record (``passed``, ``checks``, ...)."""
     from .workflows.validate import validate as validate_case  # its figures need matplotlib: loaded on demand
 
-    return validate_case(spec, out, sets=list(sets), progress=progress, quick=quick)
+    if not isinstance(spec, str):
+        raise InputError(f"spec must be a scene name, got {spec!r} ({type(spec).__name__})")
+    return validate_case(spec, path_argument("out", out), sets=strings_argument("sets", sets),
+                         progress=bool_argument("progress", progress), quick=bool_argument("quick", quick))

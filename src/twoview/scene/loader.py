@@ -193,7 +193,8 @@ def resolve(builder: SceneBuilder, default_name: str, data: dict, path: Path, se
     lammps = LammpsOptions(**layers["lammps"])
     blame = _blame(params, given, where)
     particles, neighbours = _derive("the particle count", blame, builder.size_estimate, params)
-    check_memory(f"scene {name} with {particles:.4g} particles ({blame})", estimated_bytes(particles, neighbours))
+    count = f"{particles:.0f}" if math.isfinite(particles) and particles < 1e12 else f"{particles:.3g}"
+    check_memory(f"scene {name} with {count} particles ({blame})", estimated_bytes(particles, neighbours))
     built = _derive("the scene", blame, builder.build, params)
     if "dt" not in typed:
         default_dt = _derive("the default timestep", blame, builder.default_dt, params)

@@ -31,8 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import InputError
 from .fields import cell_fields, particle_fields
-from .frames import dump_geometry, run_masses, stream_frames
+from .frames import cells_about, dump_geometry, frame_times, run_masses, stream_frames
 
 
 def _particle_estimates(f: dict) -> dict:
@@ -59,9 +60,9 @@ def total_ke_entropy(x, v, masses, lo, hi, h: float) -> float:
 
 
 def cells_per_side(lo, hi, h: float) -> tuple[int, int]:
-    """The integer number of cells per side closest to L/h (at least 1), per axis."""
-    box = np.asarray(hi, float)[:2] - np.asarray(lo, float)[:2]
-    return tuple(int(max(1, round(b / h))) for b in box)
+    """The integer number of cells per side closest to L/h (at least 1), per axis (InputError for an h whose
+    cells would not fit in memory)."""
+    return cells_about(lo, hi, h)
 
 
 def cell_entropy(x, v, masses, lo, hi, h: float, cells=None) -> float:
@@ -103,15 +104,33 @@ def entropy_series(run_dir: str | Path, h: float, every: int = 1, masses=None) -
     geo = dump_geometry(run_dir / "traj.dump")
     m = run_masses(run_dir, geo["types"], masses)
     lo, hi = geo["lo"][:2], geo["hi"][:2]
+    n_frames = frame_times(run_dir).size
+    if isinstance(every, int) and every >= 1 and -(-n_frames // every) < 2:
+        raise InputError(f"every = {every} leaves 1 of the run's {n_frames} frames: an entropy change needs two "
+                         f"(every at most {max(n_frames - 1, 1)})" if n_frames > 1 else
+                         f"{run_dir} holds one frame: an entropy change needs two")
     keys = ("particle", "cell", "total_ke", "isolated", "mean_temperature")
     out = {k: [] for k in ("frame", "time", *keys)}
     for frame, time, x, v in stream_frames(run_dir, every=every):
         s = frame_entropies(x, v, m, lo, hi, h)
+        _require_finite(s, time, h, x.shape[0])
         out["frame"].append(frame)
         out["time"].append(time)
         for k in keys:
             out[k].append(s[k])
     return {k: np.asarray(val, dtype=np.int64 if k in ("frame", "isolated") else float) for k, val in out.items()}
+
+
+def _require_finite(s: dict, time: float, h: float, n: int) -> None:
+    """InputError naming the first estimator that is not a finite number in a frame: ln(T / rho) needs
+    particles with neighbours within h and thermal motion (a run at rest, a line of particles or an h below the
+    particle spacing has neither)."""
+    for k in ("particle", "cell", "total_ke"):
+        if not np.isfinite(s[k]):
+            why = (f"no particle has a neighbour within h = {h:g}" if s["isolated"] == n else
+                   "the velocities have no thermal spread about their local mean (T = 0 gives ln 0)")
+            raise InputError(f"the {k} entropy estimator is {s[k]} at t = {time:g}: {why}; the entropy "
+                             "analysis does not apply to this run")
 
 
 def lucy_square_integral(h: float) -> float:

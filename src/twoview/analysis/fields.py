@@ -61,6 +61,9 @@ def _check(x, v, masses, lo, hi, h=None):
     if h is not None and not (0.0 < h and 2.0 * h <= box.min()):
         raise InputError(f"the smoothing length h = {h:g} must be positive and at most half the box "
                          f"side {box.min():g}")
+    if h is not None and not (h * h > 0 and np.isfinite(5.0 / (np.pi * h * h))):
+        raise InputError(f"the smoothing length h = {h:g} is too small: Lucy's normalisation 5/(pi h^2) is not "
+                         "a finite number")
     return x, v, m, lo, hi, box
 
 

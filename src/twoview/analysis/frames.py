@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, ReadError
+from ..resources import check_memory
 from ..rundir import read_summary, verify_recorded
 from ..trajio import check_whole_lines, frame_steps, iter_frames, open_universe
 
@@ -45,12 +47,30 @@ def dump_geometry(path: Path) -> dict:
         frames.close()
     if first is None:
         raise ReadError(f"trajectory {str(path)!r} holds no frame")
+    summary = path.parent / "summary.json"
+    dim = read_summary(path.parent).get("dimension") if summary.is_file() else None
+    if dim is not None and dim != 2:
+        raise InputError(f"{path.parent}: field analysis is two-dimensional (fields, entropy), but this is a "
+                         f"{dim}D run")
     if not (first.periodic[0] and first.periodic[1]):
         raise InputError(f"{path}: field analysis needs a box periodic in x and y")
     z = first.columns.get("z")
     if z is not None and z.size and np.ptp(z) > 0:
         raise InputError(f"{path}: field analysis is two-dimensional, but particles have different z")
     return {"lo": first.lo, "hi": first.hi, "periodic": first.periodic, "n": first.ids.size, "types": first.types}
+
+
+def cells_about(lo, hi, h: float, what: str = "h") -> tuple[int, int]:
+    """Cells per side about ``h`` wide on the box [lo, hi) (the integer nearest L/h, at least 1), per axis of
+    the first two; InputError when ``h`` is not a positive finite number or the cells would not fit in memory
+    (a tiny h: the count is bounded before it is made an integer)."""
+    if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+        raise InputError(f"{what} = {h!r} must be a positive finite number")
+    box = np.asarray(hi, float)[:2] - np.asarray(lo, float)[:2]
+    per_side = np.maximum(1.0, np.round(box / h))
+    check_memory(f"{what} = {h:g} ({per_side[0]:.3g} x {per_side[1]:.3g} cells about h wide)",
+                 64.0 * float(np.prod(per_side)))  # a few float64 arrays per cell
+    return int(per_side[0]), int(per_side[1])
 
 
 def stream_frames(run_dir: str | Path, frames=None, every: int = 1):

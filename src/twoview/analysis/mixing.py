@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ReadError
+from ..errors import InputError, ReadError
 from ..rundir import read_summary, verify_recorded
 from ..trajio import iter_frames
-from .frames import run_masses
+from .frames import cells_about, run_masses
 
 
 def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses=None) -> float:
@@ -28,7 +28,7 @@ def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses
                         "to report")
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     m = np.ones(len(x)) if masses is None else np.asarray(masses, float)
-    cells = np.maximum(1, np.round((hi - lo) / h).astype(int))
+    cells = np.array(cells_about(lo, hi, h))
     idx = np.floor((np.mod(x - lo, hi - lo)) / (hi - lo) * cells).astype(int)
     idx = np.minimum(idx, cells - 1)
     flat = idx[:, 0] * cells[1] + idx[:, 1]
@@ -41,6 +41,15 @@ def interpenetration(x: np.ndarray, labels: np.ndarray, lo, hi, h: float, masses
     return float(np.sum(total[occ] * hmix) / np.sum(total[occ]) / np.log(2.0))
 
 
+def _require_two_labels(run_dir, types) -> None:
+    """InputError unless the particles carry both labels (types 1 and 2): with one, every cell holds one label
+    and I = 0 throughout, a measure of nothing."""
+    present = set(np.unique(types).tolist())
+    if not {1, 2} <= present:
+        raise InputError(f"{run_dir}: interpenetration needs particles of two labels (types 1 and 2); this run "
+                         f"has type{'s' if len(present) > 1 else ''} {', '.join(map(str, sorted(present)))} only")
+
+
 def interpenetration_series(run_dir, h: float) -> dict:
     """I(t) over the frames of a run (float64 reader, one frame in memory), with the types from the dump
     and the masses of the run's summary (``masses_by_type``; 1 for a run directory without that record)."""
@@ -49,6 +58,8 @@ def interpenetration_series(run_dir, h: float) -> dict:
     verify_recorded(run_dir, ("traj.dump",))
     t, values, last, masses = [], [], None, None
     for fr in iter_frames(run_dir / "traj.dump"):
+        if last is None:
+            _require_two_labels(run_dir, fr.types)
         if masses is None or masses.size != fr.types.size:
             masses = run_masses(run_dir, fr.types)
         t.append(fr.step * dt)

@@ -101,6 +101,23 @@ def test_junit_counts_match_each_report(suite):
     assert {k: int(root.get(k)) for k in totals} == totals
 
 
+def test_junit_testcase_times_add_up_to_each_scene_and_the_suite(suite):
+    # a CI that sums the testcases must see each scene's real time: the testcases of a scene sum to its testsuite
+    # time (to the 1 ms each time is written to), which holds its runs; the scenes sum to at most the suite's total
+    root = ET.parse(suite["out"] / "junit.xml").getroot()
+    scene_times = []
+    for ts in root.findall("testsuite"):
+        cases = ts.findall("testcase")
+        total = float(ts.get("time"))
+        assert sum(float(c.get("time")) for c in cases) == pytest.approx(total, abs=1e-3 * len(cases)), ts.get("name")
+        scene_times.append(total)
+        if ts.get("name") != "md-column":  # the error's lone testcase carries the whole scene
+            rec = json.loads((suite["out"] / ts.get("name") / "report.json").read_text())
+            runs = sum(r["wall_seconds"] for r in rec["runs"])
+            assert sum(float(c.get("time")) for c in cases if c.find("skipped") is None) >= runs - 1e-3 * len(cases)
+    assert sum(scene_times) <= float(root.get("time")) + 1e-3
+
+
 def test_index_and_every_report_are_sound(suite):
     out = suite["out"]
     index = (out / "index.html").read_text()

@@ -150,7 +150,8 @@ def wave_figure(fronts: dict, out_png, exact: dict | None = None, title: str = "
         ax[1].set_xlim(-0.6, len(names) - 0.4)
         ax[1].ticklabel_format(axis="y", useOffset=False)
         for k, r in enumerate(ratios):
-            ax[1].annotate(f"{r:+.3g} %", (k, r), textcoords="offset points", xytext=(8, 0), fontsize=8)
+            ax[1].annotate(f"{r:+.3g} %", (k, r), textcoords="offset points", xytext=(0, 7), ha="center",
+                           va="bottom", fontsize=8)  # above its point: beside it, it runs into the next one
     ax[1].set_ylabel("c / c_exact - 1 (%)")
     ax[1].set_title("wave speed", fontsize=9)
     if title:

@@ -52,7 +52,7 @@ class Param:
     def coerce(self, key: str, value: Any) -> Any:
         """Validate a typed value (from a TOML or JSON file, a Python call or a typed CLI flag): the strict rule of
         :func:`typed_value`, then the bounds, choices and check."""
-        fail = InputError(f"{key} must be {self.describe()}, got {value!r}")
+        fail = InputError(f"{key} must be {self.describe()}, got {shown(value)}")
         out = typed_value(key, value, self.type, accepted=self.describe())
         if self.type in (int, float):
             if (self.gt is not None and not out > self.gt) or (self.ge is not None and not out >= self.ge) \
@@ -112,14 +112,19 @@ def typed_value(key: str, value: Any, kind: type, *, accepted: str | None = None
                 out = math.inf
             if math.isfinite(out):
                 return out
-            raise error(f"{key} must be {want} (finite), got {value!r}")
+            raise error(f"{key} must be {want}, got {shown(value)}")
     elif kind is str:
         if isinstance(value, str):
             return value
     else:
         raise TypeError(f"typed_value: no rule for {kind!r}")
-    quoted = " (quoted: a string)" if isinstance(value, str) and kind is not str else ""
-    raise error(f"{key} must be {want}, got {value!r}{quoted}")
+    raise error(f"{key} must be {want}, got {shown(value)}")  # repr: a string shows its quotes
+
+
+def shown(value: Any) -> str:
+    """``repr(value)``, shortened beyond 40 characters (a 400-digit integer, a long list) for one-line messages."""
+    text = repr(value)
+    return text if len(text) <= 40 else f"{text[:24]}... ({len(text)} characters)"
 
 
 def unknown_key(key: str, accepted: list[str], where: str) -> InputError:

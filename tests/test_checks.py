@@ -308,7 +308,7 @@ def test_minimal_valid_case_loads(tmp_path):
 
 def test_case_check_fields_typed(tmp_path):
     case = load_text(tmp_path, case_text(checks=check_table(
-        expected="2", tolerance="1", allowance="{ steps = 1, sigma = 2.5 }", label='"L"', compare='"relative"')))
+        expected="2", tolerance="0", allowance="{ steps = 1, sigma = 2.5 }", label='"L"', compare='"relative"')))
     (c,) = case.checks
     # integers in TOML become floats where a number is expected
     assert type(c.expected) is float and c.expected == 2.0 and type(c.tolerance) is float
@@ -1013,7 +1013,7 @@ SCHEMA_MESSAGES = {
     "ranks not an integer": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', ranks='"x"')),
                              "case.toml [runs.x]: ranks must be an integer, got 'x'"),
     "ranks zero": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', ranks="0")),
-                   "case.toml [runs.x]: ranks must be at least 1, got 0"),
+                   "case.toml [runs.x]: ranks must be from 1 to 64 (the runs of a case share one machine), got 0"),
     "inherit not a list": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', inherit="3")),
                            "case.toml [runs.x]: inherit must be a list, got 3"),
     "run set not a list": (case_text(runs=BASE_RUNS + run_table(engine='"reference"', set="3")),

@@ -54,6 +54,21 @@ from .measures import MEASUREMENTS
 
 ENGINE_NAMES = ("reference", "lammps")
 
+# A check must be able to fail.  Refused on load, by kind (see _vacuous):
+# - a negative tolerance or allowance factor (a band narrower than nothing: it inverts the comparison);
+# - relative: a tolerance of 1 or more, as |value - e| <= |e| holds value = 0, what a measurement that found
+#   nothing gives, and values of the opposite sign;
+# - absolute around a non-zero expected value: a tolerance of |expected| or more, for the same reason;
+# - any limit (expected, the ends of a range, expected +- tolerance) beyond LIMIT_CEILING in magnitude: no
+#   quantity a twoview check measures comes near it (the largest are energies and counts of scenes that memory
+#   bounds to ~1e8 particles), so such a bound passes whatever the run does;
+# - an allowance factor above ALLOWANCE_CEILING: the factors count units of the item's own uncertainty
+#   (standard deviations, rounding per step), of which a few, not a million, are meant.
+LIMIT_CEILING = 1e12
+ALLOWANCE_CEILING = 1e6
+# a validation case runs each run on this one machine (mpiexec); the shipped cases use 2 ranks
+MAX_RANKS = 64
+
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -165,6 +180,8 @@ def _runs(data: dict, path: Path) -> tuple[dict, dict]:
                           ("thermo_every", int)):
             if key in t:
                 over[key] = _take(t, key, kind, where)
+                if kind is not str and not over[key] > 0:
+                    raise InputError(f"{where}: {key} must be positive, got {over[key]!r}")
         if "time" in over and "steps" in over:
             raise InputError(f"{where} sets both time and steps; keep one")
         dts = t.get("dt")
@@ -181,8 +198,12 @@ def _runs(data: dict, path: Path) -> tuple[dict, dict]:
         if factor is not None and not factor > 0:
             raise InputError(f"{where}: dt_factor must be positive, got {factor!r}")
         ranks = _take(t, "ranks", int, where, 1)
-        if ranks < 1:
-            raise InputError(f"{where}: ranks must be at least 1, got {ranks!r}")
+        if not 1 <= ranks <= MAX_RANKS:
+            raise InputError(f"{where}: ranks must be from 1 to {MAX_RANKS} (the runs of a case share one "
+                             f"machine), got {ranks!r}")
+        if ranks > 1 and engine != "lammps":
+            raise InputError(f"{where}: ranks = {ranks} applies to the lammps engine only; the {engine} engine runs "
+                             "on one core")
         inherit = _strings(t, "inherit", where) if "inherit" in t else None
         common = dict(group=group, engine=engine, sets=_strings(t, "set", where), dt_factor=factor,
                       scene=_take(t, "scene", str, where, None), inherit=inherit, ranks=ranks,
@@ -251,7 +272,13 @@ def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
                              "or an allowance")
         allowance = _take(t, "allowance", dict, where, {})
         for key, factor in allowance.items():
-            _take(allowance, key, float, f"{where} allowance")
+            factor = _take(allowance, key, float, f"{where} allowance")
+            if not 0 <= factor <= ALLOWANCE_CEILING:
+                raise InputError(f"{where}: allowance {key} = {factor!r} must be from 0 to {ALLOWANCE_CEILING:g} "
+                                 "(a negative one narrows the band below nothing; a larger one passes anything)")
+        vacuous = _vacuous(compare, expected, tolerance)
+        if vacuous:
+            raise InputError(f"{where}: {vacuous}: a check that cannot fail")
         full_only = _take(t, "full_only", bool, where, False)
         uses_full = [r for r in run_names
                      if any(runs[k].full_only for k in (groups[r] if r in groups else [r]))]
@@ -263,6 +290,29 @@ def _checks(data: dict, path: Path, runs: dict, groups: dict) -> tuple:
                              allowance={k: float(v) for k, v in allowance.items()}, args=args,
                              label=_take(t, "label", str, where, None)))
     return tuple(out)
+
+
+def _vacuous(compare: str, expected, tolerance: float) -> str:
+    """Why a check's limits pass (nearly) any value, by the rules above; "" when they can fail.  ``expected``
+    None: a theory gives it at run time (only the tolerance is judged here)."""
+    if compare == "relative" and tolerance >= 1:
+        return f"tolerance = {tolerance!r} of a relative comparison must be below 1 (at 1 the band holds 0)"
+    if compare == "range":
+        ends = expected
+    elif expected is None:
+        ends = [tolerance]
+    else:
+        if compare == "absolute" and expected != 0 and tolerance >= abs(expected):
+            return (f"tolerance = {tolerance!r} must be below |expected| = {abs(expected)!r} (the band would hold 0 "
+                    "and the opposite sign)")
+        ends = {"absolute": [expected - tolerance, expected + tolerance], "relative": [expected],
+                "upper": [expected + tolerance], "lower": [expected - tolerance]}[compare] + [expected]
+    if any(abs(e) > LIMIT_CEILING for e in ends):
+        key = "tolerance" if compare != "range" and (expected is None or abs(expected) <= LIMIT_CEILING) \
+            else "expected"
+        return (f"{key} = {tolerance if key == 'tolerance' else expected!r} sets a limit beyond "
+                f"{LIMIT_CEILING:g} in magnitude, more than any value the check measures")
+    return ""
 
 
 def quick_case(case: Case) -> Case:

@@ -112,7 +112,7 @@ def typed_value(key: str, value: Any, kind: type, *, accepted: str | None = None
                 out = math.inf
             if math.isfinite(out):
                 return out
-            raise error(f"{key} must be {want}, got {shown(value)}")
+            raise error(f"{key} must be {want}, got {shown(value)}: not a finite number")
     elif kind is str:
         if isinstance(value, str):
             return value

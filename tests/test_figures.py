@@ -254,3 +254,15 @@ def test_spam_column_step_for_step_marks_and_explains_the_release(tmp_path):
     for ax in fig.axes:
         marks = [ln for ln in ax.get_lines() if ln.get_label() == "release, t = 1"]
         assert len(marks) == 1 and list(marks[0].get_xdata()) == [1.0, 1.0]
+
+
+def test_equal_marker_series_stay_markers_when_revealed():
+    t = np.linspace(0.0, 1.0, 20)
+    fig, ax = _fig()
+    ax.plot(t, t, "o", ms=5, mfc="none", label="reference")
+    ax.plot(t, t, "o", ms=5, label="lammps")  # filled over hollow, the same size: hides it
+    assert len(hidden_series(fig)) == 1
+    assert reveal_equal_series(fig) == 1
+    up = ax.get_lines()[1]
+    assert up.get_linestyle() == "None" and up.get_markersize() == pytest.approx(3.0)  # 60 %, still no line
+    assert hidden_series(fig) == [] and up.get_label() == "lammps (equal to reference)"

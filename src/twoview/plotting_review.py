@@ -334,12 +334,13 @@ def _short_name(lower: str, upper: str, most: int = 24) -> str:
 
 def reveal_equal_series(fig) -> int:
     """Each line hidden under an equal one (where no label says so) shows: the upper one is drawn dashed (dotted
-    over a dashed one), its markers at 60 %, and its label gains "equal to LOWER" (no marker is added: it could
+    over a dashed one; markers alone stay without a line), its markers at 60 %, and its label gains "equal to LOWER" (no marker is added: it could
     cover a third series); the number of lines changed."""
     pairs = [(ax, low, up) for ax, low, up in hidden_pairs(fig) if not _says_so(low, up)]
     for ax, low, up in pairs:
         old = _label(up)
-        up.set_linestyle(":" if low.get_linestyle() in ("--", "dashed") else "--")
+        if _has_line(up):  # a series of markers alone gets no line
+            up.set_linestyle(":" if low.get_linestyle() in ("--", "dashed") else "--")
         if _has_marker(up):
             up.set_markersize(0.6 * up.get_markersize())
         other = _short_name(_label(low), old)

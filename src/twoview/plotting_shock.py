@@ -28,7 +28,9 @@ def profiles_figure(path: Path, runs: list, left, right, gamma: float, t: float,
     for k, ax in enumerate(axes.ravel()):
         ax.plot(xe, exact[k], "k-", lw=1.2, label="exact Riemann solution")
         for m, (label, x, u, rho, p, e) in enumerate(runs):
-            ax.plot(x, (rho, u, p, e)[k], markers[m % 4], ms=2.5, mfc="none", alpha=0.6, label=label)
+            # each later run's markers smaller, inside the earlier ones: equal runs (the two engines) both show
+            ax.plot(x, (rho, u, p, e)[k], markers[m % 4], ms=max(2.5, 5.0 - 2.0 * m), mfc="none", mew=0.8,
+                    label=label)
         ax.set_ylabel(names[k])
         ax.set_xlim(lo, hi)
     for ax in axes[1]:
@@ -47,6 +49,12 @@ def convergence_figure(path: Path, series: dict, orders: dict) -> None:
         s, e = (np.array(a, float) for a in zip(*sorted(pts)))
         label = name if orders.get(name) is None else f"{name} (order {orders[name]:.2f})"
         ax.loglog(s, e, "o-", label=label)
+    hs = sorted({float(h) for pts in series.values() for h, _ in pts})
+    if hs:  # the h of the runs as plain numbers (a log axis over less than a decade writes 2 x 10^0 ...)
+        from matplotlib.ticker import NullFormatter
+
+        ax.set_xticks(hs, [f"{h:.3g}" for h in hs])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("kernel range h (lattice spacing h^2 / 16)")
     ax.set_ylabel("L1 error of the density over the wave region")
     ax.legend(fontsize=8)

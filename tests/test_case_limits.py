@@ -113,3 +113,8 @@ def test_every_shipped_case_loads():
     assert len(cases) >= 9
     for path in cases:
         assert load_case(path).checks
+
+
+def test_an_integer_beyond_the_floats_is_refused_not_a_traceback(tmp_path):
+    msg = refused(tmp_path, check=f"expected = {10 ** 400}\ntolerance = 0.1\n")
+    assert "expected must be a number" in msg and "characters" in msg  # shortened to one line

@@ -41,14 +41,13 @@ names it.
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
 from ..physics.theory import THEORIES
-from ..scene.params import unknown_key
+from ..scene.params import shown, typed_value, unknown_key
 from .kinds import KINDS
 from .measures import MEASUREMENTS
 
@@ -121,19 +120,19 @@ def _take(table: dict, key: str, kind, where: str, default=...):
             raise InputError(f"{where} must set {key}")
         return default
     v = table[key]
-    ok = {float: lambda x: isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x),
-          int: lambda x: isinstance(x, int) and not isinstance(x, bool),
-          str: lambda x: isinstance(x, str), bool: lambda x: isinstance(x, bool),
-          list: lambda x: isinstance(x, list), dict: lambda x: isinstance(x, dict)}[kind](v)
-    if not ok:
-        words = {float: "a number", int: "an integer", str: "a string", bool: "true or false", list: "a list",
-                 dict: "a table"}[kind]
-        raise InputError(f"{where}: {key} must be {words}, got {v!r}")
-    return float(v) if kind is float else v
+    if kind in (float, int, str, bool):  # the one typing rule of values from files (twoview.scene.params)
+        return typed_value(f"{where}: {key}", v, kind)
+    if not isinstance(v, kind):
+        raise InputError(f"{where}: {key} must be {'a list' if kind is list else 'a table'}, got {shown(v)}")
+    return v
 
 
 def _number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    try:
+        typed_value("", x, float)
+    except InputError:
+        return False
+    return True
 
 
 def _positive(x) -> bool:

@@ -137,8 +137,6 @@ def test_penetration_wave_speed_panel_labels_do_not_overlap(tmp_path):
 def test_hydrostatic_excluded_layers_are_visibly_lighter(tmp_path):
     """The layers left out of the hydrostatic check are drawn in an opaque lighter tint (no alpha: the 20 particles
     of a lattice row sit at one depth, and 20 dots at alpha 0.25 add up to an opaque one) and a shaded band."""
-    from matplotlib.colors import to_rgba
-
     from twoview.plotting_spam_column import hydrostatic_figure
 
     s = np.repeat(np.linspace(0.0, 20.0, 32), 20)
@@ -155,14 +153,21 @@ def test_hydrostatic_excluded_layers_are_visibly_lighter(tmp_path):
         mp.setattr(Figure, "savefig", keep)
         hydrostatic_figure(tmp_path / "h.png", {"640": {"s": s, "rho": rho + 1e-3, "rho_exact": rho, "bulk": bulk,
                                                         "max_abs": 1e-3}})
-    ax = captured[0].axes[1]
-    faded = [c for c in ax.collections if c.get_gid() == "excluded"]
-    solid = [c for c in ax.collections if c.get_gid() == "bulk"]
-    assert faded and solid
-    lum = lambda c: float(np.mean(to_rgba(c.get_facecolor()[0])[:3]))  # noqa: E731
-    assert all(c.get_alpha() in (None, 1.0) for c in faded)  # overlapping dots do not darken
-    assert lum(faded[0]) >= lum(solid[0]) + 0.25
-    assert any("excluded" in p.get_label() for p in ax.patches)  # the band, in the legend
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = captured[0]
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    img = np.asarray(canvas.buffer_rgba())[..., :3].astype(float) / 255.0
+    ax = fig.axes[1]
+
+    def drawn(mask):  # the mean grey level of the pixels at the dots' centres, as rendered
+        pts = ax.transData.transform(np.column_stack([s[mask], np.full(mask.sum(), 1e-3)]))
+        return float(np.mean([img[int(round(img.shape[0] - y)), int(round(x))] for x, y in pts]))
+
+    # measured before the change: excluded 0.39, bulk 0.43 (twenty dots at alpha 0.25 are opaque); now 0.75, 0.43
+    assert drawn(~bulk) >= drawn(bulk) + 0.25
+    assert any("excluded" in p.get_label() for p in ax.patches)  # the band, named in the legend
 
 
 # --- every figure of the validation reports ---------------------------------------------------------------------

@@ -203,7 +203,7 @@ def test_deck_files_that_do_not_match_the_manifest_are_refused(fresh_deck, damag
     else:
         m["files"]["in.lmp"]["bytes"] = str(m["files"]["in.lmp"]["bytes"])
         (d / "deck.json").write_text(json.dumps(m))
-        want = "is not {sha256: text, bytes: integer}"
+        want = "bytes of 'in.lmp' must be an integer, got '"
     r = twoview("collect", str(d))
     assert r.returncode == 2 and len(r.stderr.splitlines()) == 1 and want in r.stderr, r.stderr
     assert not (d / "summary.json").exists()

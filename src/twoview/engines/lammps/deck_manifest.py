@@ -17,6 +17,7 @@ from pathlib import Path
 from ... import __version__
 from ...errors import InputError
 from ...rundir import sha256_of, write_json
+from ...scene.params import typed_value
 
 MANIFEST = "deck.json"
 FORMAT = "twoview deck"
@@ -42,9 +43,9 @@ def _record(folder: Path) -> dict:
     if not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(files, dict) or not files:
         raise InputError(f"{path} is not a twoview deck manifest (format {FORMAT!r} with its files)")
     for name, rec in files.items():
-        if not (isinstance(rec, dict) and isinstance(rec.get("sha256"), str)
-                and isinstance(rec.get("bytes"), int) and not isinstance(rec.get("bytes"), bool)):
+        if not (isinstance(rec, dict) and isinstance(rec.get("sha256"), str)):
             raise InputError(f"{path}: the record of {name!r} is not {{sha256: text, bytes: integer}}")
+        typed_value(f"{path}: bytes of {name!r}", rec.get("bytes"), int)  # the one typing rule of file numbers
         if not _inside(folder, name):
             raise InputError(f"{path} lists {name!r}, which is not a file of the deck folder")
     return data

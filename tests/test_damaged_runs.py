@@ -102,7 +102,7 @@ def test_commands_refuse_a_damaged_run(whole, tmp_path, command, kind):
 
 def test_the_whole_run_passes(whole, tmp_path):
     verify_recorded(whole)
-    r = twoview("entropy", whole, "-o", tmp_path / "e")
+    r = twoview("interpenetration", whole, "-o", tmp_path / "e")  # quadrants of two labels
     assert r.returncode == 0, r.stderr
 
 

@@ -100,6 +100,13 @@ SCENE_FILES = {
     "time-inf": 'scene = "chain"\n[run]\ntime = inf\n',
     "time-nan": 'scene = "chain"\n[run]\ntime = nan\n',
 }
+# the short files above also lack parameters: the same wrong types in an otherwise complete chain.toml
+CHAIN_TOML = (Path(__file__).resolve().parents[1] / "inputs" / "chain.toml").read_text()
+SCENE_FILES.update({f"whole-{k}": CHAIN_TOML.replace(a, b, 1) for k, (a, b) in {
+    "n-string": ("n = 8 ", 'n = "8" '), "n-float": ("n = 8 ", "n = 8.5 "), "n-bool": ("n = 8 ", "n = true "),
+    "dt-string": ("dt = 0.01", 'dt = "0.01"'), "time-and-steps": ("time = 102.4", "time = 102.4\nsteps = 100"),
+    "spring-bool": ("spring = 1.0", "spring = true"), "dump-float": ("dump_every = 10", "dump_every = 10.0"),
+    "lammps-string": ("[run]", '[lammps]\ntable_points = "100"\n[run]')}.items()})
 
 
 def write_good_run(path: Path) -> Path:

@@ -167,3 +167,18 @@ def test_check_exit_code_for_an_edited_summary(run):
     edit_summary(run, lambda s: s["energy"].update({"final": 0.0}))
     r = subprocess.run([sys.executable, "-m", "twoview", "check", str(run)], capture_output=True, text=True)
     assert r.returncode == 1 and "summary.json records energy final = 0.0" in r.stderr
+
+
+def test_an_ok_status_over_a_blown_up_energy_is_caught(run):
+    # the last row's energy made non-finite, its hash re-recorded: only the status still claims ok
+    lines = (run / "thermo.csv").read_text().splitlines(keepends=True)
+    step = lines[-1].split(",")[0]
+    lines[-1] = f"{step},{lines[-1].split(',')[1]},nan,nan,nan\n"
+    (run / "thermo.csv").write_text("".join(lines))
+
+    def change(s):
+        s["files"] = file_hashes(run)
+        s["energy"] = energy_record(read_thermo(run))
+    edit_summary(run, change)
+    _, problems = check_run(run)
+    assert problems == [f"status ok, but thermo.csv holds a non-finite energy at step {step}: the run blew up"]

@@ -123,6 +123,9 @@ def test_rank_problems_by_case():
     assert run_problem(LogRecord(banners=1, ranks={2}, threads={1}, loop_seconds=[0.1, 0.2], finished=1), 2, 2) == ""
     assert "3 loop summaries" in run_problem(
         LogRecord(banners=1, ranks={2}, threads={1}, loop_seconds=[0.1] * 3, finished=1), 2, 2)
+    # a second banner or a second end alone is a second copy, whatever the loop summaries say
+    assert "2 LAMMPS banner(s)" in run_problem(LogRecord(banners=2, ranks={2}, **one), 1, 2)
+    assert "and 2 end(s)" in run_problem(LogRecord(banners=1, ranks={2}, **{**one, "finished": 2}), 1, None)
     assert "1 and 2 MPI ranks" in run_problem(LogRecord(banners=1, ranks={1, 2}, **one), 1, None)
     # a finished log that states no processor grid cannot show the expected ranks
     assert "no rank count" in run_problem(LogRecord(banners=1, ranks=set(), **one), 1, 2)

@@ -6,7 +6,8 @@ A summary is believed only where it agrees with what can be recomputed cheaply f
 - the run settings (scene name, integrator, dt, steps, thermo_every, dump_every) against scene.toml, the
   resolved scene the run was made from;
 - ``steps_completed`` against the last row of thermo.csv, and ``time`` of every row against step x dt;
-- ``n_particles`` against the atom count of traj.dump's first frame;
+- ``n_particles`` against the atom count of traj.dump's first frame; an ``ok`` status against a non-finite
+  energy in thermo.csv;
 - the energy record (initial, final, final_step, scale, final_rel_error, max_abs_rel_error) recomputed from
   thermo.csv by the function that wrote it, equal to a few units in the last place (JSON writes floats as
   their shortest repr, which reads back exactly; the margin only spares a platform's last-bit rounding).
@@ -107,6 +108,11 @@ def value_problems(run_dir, s: dict) -> list[str]:
             k = int(np.argmax(bad))
             problems.append(f"thermo.csv time {float(thermo['time'][k])!r} at step {int(thermo['step'][k])} is not step x dt "
                             f"with the dt = {dt!r} summary.json records")
+    if s.get("status") == "ok":
+        finite = np.isfinite(np.column_stack([thermo[c] for c in ("ke", "pe", "etotal")])).all(axis=1)
+        if not finite.all():
+            problems.append(f"status ok, but thermo.csv holds a non-finite energy at step "
+                            f"{int(thermo['step'][int(np.argmin(finite))])}: the run blew up")
     if n is not None and (run_dir / "traj.dump").is_file():
         atoms = _dump_atoms(run_dir / "traj.dump")
         if atoms is not None and atoms != n:

@@ -152,3 +152,19 @@ def test_a_dump_cut_inside_a_number_is_refused(whole, tmp_path):
     (run / "traj.dump").write_text(text[:-3])  # the last row's last number loses its last digits
     with pytest.raises(ReadError, match="ends inside a line"):
         list(iter_frames(run / "traj.dump"))
+
+
+def test_the_column_analysis_refuses_an_edited_scene(tmp_path):
+    """The column analyses take the run's scene from its scene.toml: one edited after the run (a spring, a
+    width) would measure another scene's run, so the record is checked first."""
+    from twoview.workflows.column import column_workflow
+
+    run = tmp_path / "col"
+    scene = load_scene("md-column", ["n=40", "width=4", "equilibration=0.2", "collapse=0.2"], {"integrator": "verlet"})
+    assert run_scene(scene, run, "reference", progress=False)["status"] == "ok"
+    text = (run / "scene.toml").read_text()
+    (run / "scene.toml").write_text(text.replace("width = 4", "width = 5", 1))
+    assert (run / "scene.toml").read_text() != text  # the edit took
+    with pytest.raises(ReadError, match="scene.toml .*summary.json"):
+        column_workflow(run, tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -11,13 +11,14 @@ from ..analysis.frames import snapshots
 from ..errors import InputError
 from ..physics.column import hydrostatic_height, lattice_sound_speed
 from ..plotting import fig9_figure
-from ..rundir import read_summary, staged, write_json
+from ..rundir import read_summary, staged, verify_recorded, write_json
 from ..scenes import load_scene
 
 
 def column_workflow(run_dir, out_dir, times=None) -> dict:
     run_dir = Path(run_dir)
     summary = read_summary(run_dir)
+    verify_recorded(run_dir, ("scene.toml", "thermo.csv", "traj.dump"))
     scene = load_scene(str(run_dir / "scene.toml"))
     if scene.builder != "md-column":
         raise InputError(f"{run_dir} is a run of {scene.name}, not of an md-column scene")

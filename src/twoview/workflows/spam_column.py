@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..analysis.spam_column import check_column, convergence, run_measures
 from ..errors import InputError
-from ..rundir import read_summary, staged, write_json
+from ..rundir import read_summary, staged, verify_recorded, write_json
 from ..scenes import load_scene
 from ..scenes.spam_column import column_figures
 
@@ -26,6 +26,7 @@ def spam_column_workflow(run_dirs, out_dir) -> dict:
     for d in run_dirs:
         d = Path(d)
         summary = read_summary(d)
+        verify_recorded(d, ("scene.toml", "thermo.csv", "traj.dump"))
         scene = load_scene(str(d / "scene.toml"))
         check_column(scene, d)
         n = scene.particles.n

@@ -139,3 +139,22 @@ def test_lammps_rk4_driver_dumps_shrink_wrapped_open_axes(tmp_path):
     for f in iter_frames(tmp_path / "o" / "traj.dump"):
         assert beyond_box(f) == 0.0
         assert f.lo[1] == f.x[:, 1].min() - margin and f.hi[1] == f.x[:, 1].max() + margin
+
+
+OPEN = [pytest.param(n, id=n) for n in ("md-column", "penetration", "shock-tube", "solid-block", "spam-column")]
+
+
+@pytest.mark.parametrize("name", OPEN)
+def test_mdanalysis_reads_the_same_positions_from_both_engines(made, name):
+    """MDAnalysis shifts positions by the box's lo: with the same stated box at step 0 (same initial positions)
+    the two engines' first frames read alike, to float32 rounding (2^-24 of |x - lo| each, twice)."""
+    from twoview.trajio import open_universe
+
+    ref_run, scene, _ = made("reference", name)
+    lmp_run, _, _ = made("lammps", name)
+    d = scene.dimension
+    got = [open_universe(r / "traj.dump", scene.run.dt).trajectory[0].positions[:, :d].astype(float)
+           for r in (ref_run, lmp_run)]
+    ids = [open_universe(r / "traj.dump", scene.run.dt).atoms.ids for r in (ref_run, lmp_run)]
+    a, b = (g[np.argsort(i)] for g, i in zip(got, ids))
+    assert np.max(np.abs(a - b)) <= 2 * 2.0 ** -24 * float(np.max(scene.box.lengths)) * 2

@@ -218,6 +218,12 @@ def test_page_headline_is_the_verdict_sentence():
     assert headline(rec)["verdict"] == verdict_sentence(rec["checks"])
 
 
+def test_page_with_figures_says_how_zeros_and_equal_series_are_drawn(tmp_path):
+    text = "".join(read_page(render_html(_record(), [("cap", _png(tmp_path / "f.png"))], [], title="t")).text)
+    assert "marks an exact 0 (drawn at 1e-18" in text and "drawn dashed on top" in text
+    assert "exact 0" not in "".join(read_page(render_html(_record(), [], [], title="t")).text)  # no figures
+
+
 # --- the suite's outputs ---------------------------------------------------------------------------------------
 
 def _suite():

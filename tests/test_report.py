@@ -280,6 +280,8 @@ def test_index_has_one_line_per_scene_and_parses():
     assert set(page.links) == {"junit.xml", "suite.json", "chain/report.html", "sph-gas/report.html",
                                "md-column/error.txt"}
     assert "RuntimeError: boom &lt;&amp;&gt;" in html_text  # the error's text escaped
+    # a scene that passed says what its checks show: sph-gas's one equality, |1 - 1| = 0 exactly
+    assert "the one check passes: 1 equality holds exactly" in text
 
 
 def test_junit_testcase_times_share_the_scene_time():

@@ -21,7 +21,7 @@ import math
 import re
 import xml.etree.ElementTree as ET
 
-from .report import STYLE, format_seconds
+from .report import STYLE, format_seconds, verdict_sentence
 
 _NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f]")
 
@@ -142,7 +142,7 @@ def _row(entry: dict) -> str:
         skipped = str(len(rec.get("skipped", []))) if rec.get("skipped") else ""
         failed = [c["name"] for c in rec["checks"] if not c["passed"]]
         detail = (", ".join(e(f) for f in failed[:4]) + (f" and {len(failed) - 4} more" if len(failed) > 4 else "")
-                  if failed else "")
+                  if failed else e(verdict_sentence(rec["checks"])))
     else:
         checks, skipped, detail = "—", "", e(entry.get("error", ""))
     link = entry.get("report") or entry.get("error_file")
@@ -176,7 +176,7 @@ Machine-readable: <a href="junit.xml">junit.xml</a> (JUnit XML), <a href="suite.
 <colgroup><col style="width: 16%"><col style="width: 9%"><col style="width: 11%"><col style="width: 10%">
 <col style="width: 10%"><col style="width: 8%"><col style="width: 36%"></colgroup>
 <tr><th>scene</th><th>verdict</th><th>checks passed</th><th>not evaluated</th><th>wall time</th><th>report</th>
-<th>failed checks / error</th></tr>
+<th>failed checks / error, or what the checks show</th></tr>
 {rows}
 </table></div>
 <p class="meta">Started {e(suite.get('timestamp', ''))} UTC. Versions: {versions}.</p>

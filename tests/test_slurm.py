@@ -57,8 +57,8 @@ def test_deck_job_script_holds_the_options(tmp_path, capsys):
         "exclusive": None, "mail-type": "END,FAIL"}
     body = text.splitlines()
     assert "set -euo pipefail" in body and "export OMP_NUM_THREADS=2" in body
-    assert ('    launch=(srun "--mpi=$mpi" --ntasks=3 --cpus-per-task=2 --kill-on-bad-exit=1 "$LMP" -in in.lmp)'
-            in body and "    mpi=${SLURM_MPI_TYPE:-pmi2}" in body)
+    assert ('    launch=(srun "--mpi=$mpi" --ntasks=3 --cpus-per-task=2 --kill-on-bad-exit=1 "${session[@]}" "$LMP" '
+            '-in in.lmp)' in body and "    mpi=${SLURM_MPI_TYPE:-pmi2}" in body)
     assert f'    launch=("$(tool {BIN / "mpiexec"} mpiexec)" -np 3 "$LMP" -in in.lmp)' in body
     assert '"$TWOVIEW" collect . --expect-ranks 3 || collect_status=$?' in body
     assert f"LMP=$(tool {BIN / 'lmp'} lmp)" in body and f"TWOVIEW=$(tool {BIN / 'twoview'} twoview)" in body
@@ -142,8 +142,9 @@ def test_job_uses_srun_where_there_is_one(tmp_path):
     r = as_slurmd_runs(deck / "job.slurm", tmp_path / "spool", {"FAKE_SRUN_LOG": str(calls)},
                        [fake_srun(tmp_path / "bin")])
     assert r.returncode == 0, r.stderr
+    # each rank in a session of its own (setsid -w), as mpiexec starts them
     assert calls.read_text().split() == ["--mpi=pmi2", "--ntasks=2", "--cpus-per-task=1", "--kill-on-bad-exit=1",
-                                         str(BIN / "lmp"), "-in", "in.lmp"]
+                                         "setsid", "-w", str(BIN / "lmp"), "-in", "in.lmp"]
     s = json.loads((deck / "summary.json").read_text())
     assert s["status"] == "ok" and s["steps_completed"] == 100
 

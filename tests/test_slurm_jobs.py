@@ -329,3 +329,21 @@ def test_sigkill_of_a_study_with_jobs_leaves_no_worker(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert wait_for(lambda: processes_in(tmp_path) == [], 15), processes_in(tmp_path)
+
+
+def test_each_rank_runs_in_a_session_of_its_own(tmp_path):
+    """srun starts a step's tasks in one session (as this stand-in does); where the kernel shares CPU time per
+    session (CFS autogroup) the ranks would share one share of a busy node: the job gives each its own."""
+    d = deck(tmp_path, "--np", "2")
+    fake = tmp_path / "b"
+    fake.mkdir()
+    write_exe(fake / "srun", """#!/bin/bash
+while [[ "$1" == --* ]]; do shift; done
+exec setsid bash -c 'for k in 1 2; do "$@" & done; wait' tasks "$@"
+""")
+    write_exe(fake / "lmp", f"#!/bin/bash\nps -o sid= -p $$ >> {tmp_path}/sessions\n")
+    text = (d / "job.slurm").read_text().replace(str(BIN / "lmp"), str(fake / "lmp"))
+    (d / "job.slurm").write_text(text)
+    as_slurmd_runs(d / "job.slurm", tmp_path / "spool", path_dirs=[fake])
+    sessions = (tmp_path / "sessions").read_text().split()
+    assert len(sessions) == 2 and len(set(sessions)) == 2, sessions

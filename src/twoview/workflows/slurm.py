@@ -296,7 +296,12 @@ def deck_job_script(name: str, req: SlurmRequest, folder: str, ranks: int = 1, t
              "        echo \"twoview job: SLURM_MPI_TYPE=$mpi: the MPI of the lammps wheel speaks PMI-1/PMI-2 only "
              "(srun --mpi=pmi2); unset SLURM_MPI_TYPE if LAMMPS fails to start\" >&2",
              "    fi",
-             f"    launch=(srun \"--mpi=$mpi\" --ntasks={n} --cpus-per-task={t} --kill-on-bad-exit=1 \"$LMP\" -in in.lmp)",
+             "    # a session of its own for each rank (setsid), as mpiexec gives them: srun starts a step's tasks in one",
+             "    # session, and where the kernel shares CPU time per session (CFS autogroup) the ranks then share one",
+             "    # share of a busy node, and MPICH's busy-polling ranks wait for each other 4-6x longer",
+             "    session=(); if command -v setsid >/dev/null 2>&1; then session=(setsid -w); fi",
+             f"    launch=(srun \"--mpi=$mpi\" --ntasks={n} --cpus-per-task={t} --kill-on-bad-exit=1 \"${{session[@]}}\" "
+             "\"$LMP\" -in in.lmp)",
              "    # MPICH names its shared-memory segment after the job and step ids, and a rank killed in an earlier",
              "    # attempt of this job (scontrol requeue) leaves it behind: MPI_Init then fails on the stale one.  A",
              "    # restarted job therefore runs LAMMPS as a step number no earlier attempt used.",

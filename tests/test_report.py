@@ -213,7 +213,8 @@ def test_page_headline_is_the_verdict_sentence():
     rec = _record()
     text = "".join(read_page(render_html(rec, [], [], title="t")).text)
     # _record: 1 of 4 fails (late_failure, |4.9 - 4| / 0.1 = 900 % of its margin)
-    assert "1 of 4 checks fail: 1 equality misses its expected value (900 % of its margin used)." in text
+    # a number and its per cent sign never part at a line end (a no-break space between them)
+    assert "1 of 4 checks fail: 1 equality misses its expected value (900\xa0% of its margin used)." in text
     assert "equals it" not in text
     assert headline(rec)["verdict"] == verdict_sentence(rec["checks"])
 

@@ -68,6 +68,11 @@ def format_seconds(s) -> str:
     return f"{int(m)} min {sec:02.0f} s" if m < 60 else f"{int(m // 60)} h {int(m % 60):02d} min"
 
 
+def sentence_html(text: str) -> str:
+    """Escaped, with a number and its per cent sign kept on one line."""
+    return html.escape(text).replace(" %", "&nbsp;%")
+
+
 def _capital(text: str) -> str:
     return text[:1].upper() + text[1:]
 
@@ -198,7 +203,7 @@ def _summary(record: dict) -> str:
                      + " over the scene's defaults (which the title describes).")
     parts.append("</p>")
     head = record.get("headline") or headline(record)
-    items = [f"<li><b>{e(_capital(verdict_sentence(record['checks'])))}.</b></li>"]
+    items = [f"<li><b>{sentence_html(_capital(verdict_sentence(record['checks'])))}.</b></li>"]
     if "largest_relative_deviation" in head:
         h = head["largest_relative_deviation"]
         items.append(f"<li>Largest relative deviation from an expected value: "

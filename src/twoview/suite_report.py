@@ -21,7 +21,7 @@ import math
 import re
 import xml.etree.ElementTree as ET
 
-from .report import STYLE, format_seconds, verdict_sentence
+from .report import STYLE, format_seconds, sentence_html, verdict_sentence
 
 _NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f]")
 
@@ -142,7 +142,7 @@ def _row(entry: dict) -> str:
         skipped = str(len(rec.get("skipped", []))) if rec.get("skipped") else ""
         failed = [c["name"] for c in rec["checks"] if not c["passed"]]
         detail = (", ".join(e(f) for f in failed[:4]) + (f" and {len(failed) - 4} more" if len(failed) > 4 else "")
-                  if failed else e(verdict_sentence(rec["checks"])))
+                  if failed else sentence_html(verdict_sentence(rec["checks"])))
     else:
         checks, skipped, detail = "—", "", e(entry.get("error", ""))
     link = entry.get("report") or entry.get("error_file")

@@ -210,3 +210,17 @@ def test_deck_files_that_do_not_match_the_manifest_are_refused(fresh_deck, damag
     r = twoview("collect", str(d))
     assert r.returncode == 2 and len(r.stderr.splitlines()) == 1 and want in r.stderr, r.stderr
     assert not (d / "summary.json").exists()
+
+
+def test_a_deck_of_two_run_commands_sums_their_loop_times(tmp_path):
+    # the md-column's kinetic-energy control ends at step 10 (equilibration 0.1 / dt 0.01): two run commands,
+    # two loop summaries, one LAMMPS run
+    d = tmp_path / "md"
+    r = twoview("deck", "md-column", "--set", "n=200", "--set", "width=10", "--set", "equilibration=0.1",
+                "--set", "collapse=0.1", "--steps", "30", "-o", str(d))
+    assert r.returncode == 0, r.stderr
+    assert lmp(d).returncode == 0
+    s = collect(d, expect_ranks=1)
+    assert s["status"] == "ok", s["message"]
+    times = loop_times((d / "log.lammps").read_text())
+    assert len(times) == 2 and s["wall_seconds"] == pytest.approx(times[0] + times[1], rel=1e-15)

@@ -121,10 +121,11 @@ def test_gravity_and_the_mirror_wall_match_the_reference_rk4_step_for_step(tmp_p
 
 
 def _open_frames(path) -> list[int]:
-    """The steps whose dump header says x is open (ITEM: BOX BOUNDS ff ...)."""
+    """The steps whose dump header says x is open (ITEM: BOX BOUNDS ss ..., shrink-wrapped as LAMMPS's boundary s
+    writes it)."""
     lines = path.read_text().splitlines()
     return [int(lines[k + 1]) for k, ln in enumerate(lines) if ln == "ITEM: TIMESTEP"
-            and lines[k + 4].startswith("ITEM: BOX BOUNDS ff")]
+            and lines[k + 4].startswith("ITEM: BOX BOUNDS ss")]
 
 
 @pytest.mark.parametrize("control", ["rescale", "relax"])

@@ -34,7 +34,8 @@ def no_real_slurm(tmp_path_factory, monkeypatch):
 
 # srun as twoview's deck job uses it (srun(1), lammps-facts.md "Slurm"): --mpi=pmi2 gives one N-rank MPI run (here
 # the wheel's mpiexec, which the facts find bit-identical to it); --mpi=none, Slurm's MpiDefault, starts N separate
-# 1-rank copies of the program; --mpi=pmix makes the wheel's MPICH abort in MPI_Init.  Every call is logged.
+# 1-rank copies of the program; --mpi=pmix makes the wheel's MPICH abort in MPI_Init (its message and srun's as
+# tools/slurm_cluster.sh printed them on Slurm 22.05.8).  Every call is logged.
 FAKE_SRUN = r"""#!/bin/bash
 printf '%s\n' "$*" >> "$FAKE_SRUN_LOG"
 n=1; mpi=none
@@ -46,8 +47,11 @@ case "$mpi" in
     pmi2) exec MPIEXEC -np "$n" "$@";;
     none) pids=(); for ((k = 0; k < n; k++)); do "$@" & pids+=($!); done
           s=0; for p in "${pids[@]}"; do wait "$p" || s=$?; done; exit "$s";;
-    *) echo "Abort(1090575) on node 0: Fatal error in internal_Init: Other MPI error, error stack:" >&2
-       echo "MPII_pmi_init(143): unsupported PMI version PMIx" >&2
+    *) echo "Abort(874136592): Fatal error in internal_Init: Internal MPI error!, error stack:" >&2
+       echo "internal_Init(70)...............: MPI_Init(argc=0x7ffe4efdb87c, argv=0x7ffe4efdb870) failed" >&2
+       echo "MPIR_pmi_init(225)..............: " >&2
+       echo "check_MPIR_CVAR_PMI_VERSION(167):  Runtime environment uses unsupported PMI version PMIx. Aborting." >&2
+       echo "srun: error: vm: tasks 0-1: Exited with exit code 16" >&2
        exit 16;;
 esac
 """

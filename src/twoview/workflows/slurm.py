@@ -153,8 +153,8 @@ def _unknown_option(key: str) -> str:
     longer = sorted(name for name in {*RESERVED, *ALLOWED} if name.startswith(key))
     reserved = [name for name in longer if name in RESERVED]
     if reserved:
-        return (f"--sbatch {key}: sbatch reads it as --{reserved[0]}, which is set by {RESERVED[reserved[0]]}, "
-                "not through --sbatch")
+        return (f"--sbatch {key}: sbatch would read the abbreviation as --{reserved[0]}, which is set by "
+                f"{RESERVED[reserved[0]]}, not through --sbatch")
     if longer:
         return f"--sbatch {key}: give the option's full name ({', '.join('--' + n for n in longer)})"
     return (f"--sbatch {key} is not an sbatch option that twoview passes on (resources, placement, mail and "

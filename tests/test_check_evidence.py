@@ -182,3 +182,12 @@ def test_an_ok_status_over_a_blown_up_energy_is_caught(run):
     edit_summary(run, change)
     _, problems = check_run(run)
     assert problems == [f"status ok, but thermo.csv holds a non-finite energy at step {step}: the run blew up"]
+
+
+def test_a_pipe_in_place_of_a_file_is_missing_not_read(run):
+    # opening a FIFO for reading would block until a writer comes: check must never open one
+    (run / "scene.toml").unlink()
+    os.mkfifo(run / "scene.toml")
+    r = subprocess.run([sys.executable, "-m", "twoview", "check", str(run)], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 1 and "scene.toml is missing" in r.stderr

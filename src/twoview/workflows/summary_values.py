@@ -55,6 +55,8 @@ def _same(a, b) -> bool:
 
 
 def _scene_record(run_dir: Path) -> dict | None:
+    if not (run_dir / "scene.toml").is_file():  # missing, or a pipe that would block: named by the file checks
+        return None
     try:
         data = tomllib.loads((run_dir / "scene.toml").read_text())
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):

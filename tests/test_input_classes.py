@@ -223,8 +223,16 @@ def test_the_generic_guard_names_the_keys_given():
         fragile(["y=1"])
 
 
+def test_derived_parameters_must_be_finite():
+    # c_p = sqrt((K + 4G/3) / rho): E = 1e300 over rho = 1e-300 overflows, each input within its own bounds
+    with pytest.raises(InputError, match=r"derived p_wave_speed is inf, not finite, from youngs = 1e\+300, "
+                                         r"density = 1e-300$"):
+        load_scene("solid-block", ["youngs=1e300", "density=1e-300"])
+    assert load_scene("solid-block", ["youngs=1e100", "density=1e-100"]).parameters["youngs"] == 1e100
+
+
 def test_a_timestep_longer_than_the_duration_is_refused():
-    # the chain's duration is 102.4: dt = 1e300 used to run one step of 1e300
+    # n = 1024: side 2 x 32 x 0.5 = 32, c = 2, duration 2 L / c = 32; dt = 1e300 used to run one step of 1e300
     with pytest.raises(InputError, match="shorter than one step"):
         load_scene("free-expansion", ["n=1024", "dt=1e300"])
 

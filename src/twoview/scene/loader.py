@@ -191,11 +191,15 @@ def resolve(builder: SceneBuilder, default_name: str, data: dict, path: Path, se
 
     typed, params = layers["common"], layers["parameters"]
     lammps = LammpsOptions(**layers["lammps"])
-    blame = _blame(params, given, where)
+    blame = _blame(given, where)
     particles, neighbours = _derive("the particle count", blame, builder.size_estimate, params)
     count = f"{particles:.0f}" if math.isfinite(particles) and particles < 1e12 else f"{particles:.3g}"
     check_memory(f"scene {name} with {count} particles ({blame})", estimated_bytes(particles, neighbours))
     built = _derive("the scene", blame, builder.build, params)
+    derived = _derive("the derived parameters", blame, builder.derived_parameters, params)
+    for label, v in _nested_numbers("", derived):
+        if not math.isfinite(v):
+            raise InputError(f"scene {name}: the derived {label} is {v:g}, not finite, from {blame}")
     if "dt" not in typed:
         default_dt = _derive("the default timestep", blame, builder.default_dt, params)
         if default_dt is not None:
@@ -261,7 +265,7 @@ def _check_lammps_lengths(scene: Scene) -> None:
                          f"({side:g} of scene {scene.name})")
 
 
-def _blame(params: dict, given: dict, where: str) -> str:
+def _blame(given: dict, where: str) -> str:
     """The keys a derived quantity follows from, as a refusal names them: the numbers the caller set, else the
     scene file's."""
     named = {k: v for k, v in given.items() if isinstance(v, (int, float)) and not isinstance(v, bool)}
@@ -334,6 +338,17 @@ def check_derived(scene: Scene, blame: str = "its parameters") -> None:
                     refuse(f"{obj.kind}'s {label}", f"{v:g}, not positive")
     if not (math.isfinite(scene.run.dt) and scene.run.dt > 0 and math.isfinite(scene.run.time)):
         refuse("the timestep", f"{scene.run.dt:g}")
+
+
+def _nested_numbers(prefix: str, record: dict) -> list[tuple[str, float]]:
+    """(dotted key, number) of every number in a record of derived parameters (nested dicts read through)."""
+    out = []
+    for k, v in record.items():
+        if isinstance(v, dict):
+            out += _nested_numbers(f"{prefix}{k}.", v)
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            out.append((f"{prefix}{k}", float(v)))
+    return out
 
 
 def _numbers(label: str, value) -> list[tuple[str, float]]:

@@ -24,6 +24,7 @@ import concurrent.futures
 import csv
 import json
 import math
+import re
 import shlex
 import subprocess
 import sys
@@ -61,23 +62,23 @@ CONTROL_SCENES = {
     "md-column": (["n=200", "width=10"], [0.1, 0.3]),
 }
 PHASES = {"during-control": (12, 0), "right-after": (5, 15), "free": (1, 24)}
-CADENCES = (1, 3)
+CADENCES = (1, 20)  # every step, and rows that fall between the phase boundaries
 
 
-def cases(only=None):
+def cases(only=None, paths=tuple(PATHS), cadences=CADENCES, all_dts=True):
     out = []
     for scene, (sets, steps, dts) in FREE_SCENES.items():
-        for dt in dts:
-            for path in PATHS:
-                for every in CADENCES:
+        for dt in dts if all_dts else dts[-1:]:
+            for path in paths:
+                for every in cadences:
                     out.append({"scene": scene, "path": path, "phase": "free", "dt": dt, "thermo_every": every,
                                 "args": [*sum((["--set", s] for s in sets), []), "--dt", str(dt),
                                          "--steps", str(steps)]})
     for scene, (sets, dts) in CONTROL_SCENES.items():
-        for dt in dts:
+        for dt in dts if all_dts else dts[-1:]:
             for phase, (eq, col) in PHASES.items():
-                for path in PATHS:
-                    for every in CADENCES:
+                for path in paths:
+                    for every in cadences:
                         out.append({"scene": scene, "path": path, "phase": phase, "dt": dt, "thermo_every": every,
                                     "args": [*sum((["--set", s] for s in sets), []), "--dt", str(dt),
                                              "--set", f"equilibration={eq * dt!r}", "--set",
@@ -94,6 +95,11 @@ def judge(run: Path, controlled: bool = False) -> tuple[str, str]:
             sign = next((s for s in LAMMPS_BLOW_UP if s in text), None)
             if sign:
                 return "blew", f"{name}: {sign}"
+    summary = run / "summary.json"
+    if summary.is_file():  # LAMMPS's own atom count, as the RK4 driver met it (not twoview's verdict)
+        lost = re.search(r"LAMMPS holds (\d+) atoms, the scene (\d+)", summary.read_text(errors="replace"))
+        if lost and int(lost[1]) < int(lost[2]):
+            return "blew", f"LAMMPS held {lost[1]} of {lost[2]} atoms"
     p = run / "thermo.csv"
     if not p.is_file():
         return "no-output", "no thermo.csv"
@@ -170,6 +176,9 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*")
     ap.add_argument("--timeout", type=float, default=180.0)
     ap.add_argument("--rejudge", action="store_true", help="judge the runs of an earlier sweep in --out again")
+    ap.add_argument("--paths", nargs="*", default=list(PATHS), choices=list(PATHS))
+    ap.add_argument("--cadences", default=",".join(map(str, CADENCES)), help="thermo cadences, e.g. 1,20")
+    ap.add_argument("--one-dt", action="store_true", help="only the largest timestep of each scene")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     if a.rejudge:
@@ -181,7 +190,8 @@ def main(argv=None) -> int:
     else:
         results = []
         with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, min(a.jobs, 2))) as pool:
-            for r in pool.map(lambda c: one(c, a.out, shlex.split(a.twoview), a.timeout), cases(a.only)):
+            for r in pool.map(lambda c: one(c, a.out, shlex.split(a.twoview), a.timeout),
+                                   cases(a.only, a.paths, [int(c) for c in a.cadences.split(",")], not a.one_dt)):
                 results.append(r)
                 print(f"{r['name']:70} exit {r['exit']!s:7} {r['status']!s:11} {r['verdict']:9} {r['why']}",
                       flush=True)

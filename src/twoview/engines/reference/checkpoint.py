@@ -7,7 +7,9 @@ release has happened, the sizes of thermo.csv and traj.dump at that step, and th
 terms (a list built afresh holds the same pairs within the cutoff, but other candidates beyond it, and so
 other block sums of the potential energy in the last bit).  Resuming from it repeats the uninterrupted
 run bit for bit.  It is written to a temporary file and renamed, so a kill leaves the
-previous checkpoint or the new one, never half of one.
+previous checkpoint or the new one, never half of one; the record that commits it (twoview.checkpoint_record:
+its sha256, the run's inputs and the outputs up to it) is written before the rename and renamed after it, and
+a resume believes the checkpoint only where the record matches it.
 """
 
 from __future__ import annotations

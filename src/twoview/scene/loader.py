@@ -292,6 +292,8 @@ def _derive(what: str, blame: str, hook, *args):
 
 
 def _one_line(err: Exception) -> str:
+    if isinstance(err, OverflowError) and str(err).startswith("(34,"):  # math's ERANGE tuple
+        return "a number overflows"
     text = " ".join(str(err).split()) or type(err).__name__
     return text if len(text) <= 300 else text[:297] + "..."
 

@@ -141,9 +141,14 @@ class SpamColumnBuilder(SceneBuilder):
         if params["equilibration"] + params["collapse"] <= 0:
             raise InputError("equilibration + collapse must be positive: nothing to run")
         geo = geometry(params)
-        x = lattice(params)
         w = geo["width"]
         periodic = params["equilibration"] > 0
+        if periodic and not w > 2.0 * geo["h"]:
+            raise InputError(f"column_mass = {params['column_mass']:g} at g = {params['g']:g} makes a column "
+                             f"W = {w:.4g} wide, not wider than 2 h = {2 * geo['h']:.4g} (h_over_spacing = "
+                             f"{params['h_over_spacing']:g}): a particle would meet its own periodic image; choose g, "
+                             "column_mass and h_over_spacing for a column wider than 2 h")
+        x = lattice(params)
         box = Box(lo=(0.0, -1.0), hi=(w, 1.5 * w + 4.0 * geo["h"]), periodic=(periodic, False))
         sph = SmoothParticles(kernel="lucy", h=geo["h"], eos="cubic", density="summation",
                               surface_tension=geo["kappa"])

@@ -231,6 +231,12 @@ def test_derived_parameters_must_be_finite():
     assert load_scene("solid-block", ["youngs=1e100", "density=1e-100"]).parameters["youngs"] == 1e100
 
 
+def test_spam_column_narrower_than_two_kernel_ranges_is_refused():
+    # W mass_above(W) = M: at g = 1e5 the column of mass 640 is compressed to W = 1.69 < 2 h = 6 (h = 3 sqrt(m))
+    with pytest.raises(InputError, match=r"g = 100000 makes a column W = 1\.689 wide, not wider than 2 h = 6 "):
+        load_scene("spam-column", ["g=1e5"])
+
+
 def test_a_timestep_longer_than_the_duration_is_refused():
     # n = 1024: side 2 x 32 x 0.5 = 32, c = 2, duration 2 L / c = 32; dt = 1e300 used to run one step of 1e300
     with pytest.raises(InputError, match="shorter than one step"):

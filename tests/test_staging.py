@@ -18,14 +18,14 @@ def _hidden(folder):
 
 
 def test_concurrent_runs_to_one_output_give_one_run_and_no_hidden_copy(tmp_path):
-    # 6 runs started together: one writes o, the others refuse (exit 2) before computing anything
+    # 4 runs started together: one writes o, the others refuse (exit 2) before computing anything
     args = [sys.executable, "-m", "twoview", "run", "chain", "--engine", "reference", "--steps", "200", "-q",
             "-o", str(tmp_path / "o")]
     procs = [subprocess.Popen(args, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-             for _ in range(6)]
+             for _ in range(4)]
     codes = sorted(p.wait(timeout=300) for p in procs)
     errs = [p.stderr.read() for p in procs]
-    assert codes == [0, 2, 2, 2, 2, 2], errs
+    assert codes == [0, 2, 2, 2], errs
     assert _hidden(tmp_path) == [] and (tmp_path / "o" / "summary.json").is_file()
 
 

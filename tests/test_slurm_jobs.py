@@ -347,3 +347,16 @@ exec setsid bash -c 'for k in 1 2; do "$@" & done; wait' tasks "$@"
     as_slurmd_runs(d / "job.slurm", tmp_path / "spool", path_dirs=[fake])
     sessions = (tmp_path / "sessions").read_text().split()
     assert len(sessions) == 2 and len(set(sessions)) == 2, sessions
+
+
+@pytest.mark.parametrize("stale", [b"[1, 2]", b'{"status": 5}', bytes(range(256)), b'{"status": "interrupted"}'])
+def test_a_summary_that_does_not_say_finished_is_not_believed(tmp_path, stale):
+    """A deck folder whose summary.json is not a finished run's (a JSON list, a status that is not a text, binary,
+    interrupted) is run again from step 0, never kept and never a failure of the job itself."""
+    d = deck(tmp_path)
+    (d / "summary.json").write_bytes(stale)
+    (d / "thermo.csv").write_text("step,time,ke,pe,etotal\n0,0,1,1,2\n")
+    r = run_script(d / "job.slurm")
+    assert r.returncode == 0, r.stderr
+    assert "left summary.json thermo.csv without a finished run: removed" in r.stderr
+    assert summary(d)["status"] == "ok" and summary(d)["steps_completed"] == 100

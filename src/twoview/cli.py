@@ -19,7 +19,6 @@ from . import __version__
 from .comparison import compare_to_dir
 from .engines.lammps.deck import write_deck
 from .engines.lammps.deck_manifest import write_manifest
-
 from .errors import InputError, PolicyWarning, TwoviewError, TwoviewWarning
 from .rundir import check_output_dir, staged
 from .scene.loader import scene_to_toml
@@ -405,10 +404,10 @@ def _fixed(args) -> tuple[str, ...]:
 
 
 def _notes(notes) -> None:
+    """Hold policy notes for the end of the command (main prints them), each once."""
     for note in notes or ():
-        if note not in _SHOWN_NOTES:  # a PolicyWarning has printed it already
-            print(f"twoview: note: {note}", file=sys.stderr)
-
+        if note not in _PENDING_NOTES:  # a PolicyWarning may have brought it already
+            _PENDING_NOTES.append(note)
 
 
 def cmd_scenes(args) -> int:
@@ -786,25 +785,32 @@ def _on_sigterm(signum, frame):
     raise Terminated()
 
 
-_SHOWN_NOTES: set[str] = set()  # the policy notes this command has printed as they happened
+# The policy notes of this command, printed once each when it ends: a command refused as bad input (exit 2) ran
+# nothing, so what a policy would have changed is not news, and its one line stays the error alone.
+_PENDING_NOTES: list[str] = []
 
 
 def _show_warning(show, message, category, filename, lineno, file=None, line=None):
     """twoview's warnings as the CLI's one-line notes and warnings on stderr; others as Python shows them."""
-    if issubclass(category, TwoviewWarning):
-        kind = "note" if issubclass(category, PolicyWarning) else "warning"
-        if kind == "note":
-            _SHOWN_NOTES.add(str(message))
-        print(f"twoview: {kind}: {message}", file=sys.stderr)
+    if issubclass(category, PolicyWarning):
+        _notes([str(message)])
+    elif issubclass(category, TwoviewWarning):
+        print(f"twoview: warning: {message}", file=sys.stderr)
     else:
         show(message, category, filename, lineno, file, line)
+
+
+def _flush_notes() -> None:
+    for note in _PENDING_NOTES:
+        print(f"twoview: note: {note}", file=sys.stderr)
+    _PENDING_NOTES.clear()
 
 
 def main(argv=None) -> int:
     """The console entry point.  While the command runs, SIGTERM stops it as Ctrl-C does and twoview's warnings
     are stderr lines; the previous SIGTERM handler and warning display are restored on every return."""
     args = build_parser().parse_args(argv)
-    _SHOWN_NOTES.clear()
+    _PENDING_NOTES.clear()
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.getsignal(signal.SIGTERM)
@@ -812,7 +818,11 @@ def main(argv=None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.showwarning = functools.partial(_show_warning, warnings.showwarning)
-            return _run_command(args)
+            code = _run_command(args)
+        if code == 2:
+            _PENDING_NOTES.clear()
+        _flush_notes()
+        return code
     finally:
         if previous is not None:  # None: a handler not set from Python, which cannot be put back from Python
             signal.signal(signal.SIGTERM, previous)

@@ -271,3 +271,16 @@ def test_equal_marker_series_stay_markers_when_revealed():
     up = ax.get_lines()[1]
     assert up.get_linestyle() == "None" and up.get_markersize() == pytest.approx(3.0)  # 60 %, still no line
     assert hidden_series(fig) == [] and up.get_label() == "lammps (equal to reference)"
+
+
+def test_a_third_equal_line_is_revealed_too():
+    # penetration's wave figure: per engine a fitted line (solid) and an exact-speed line (black dashed, thinner)
+    # that agree to the pixel, for two engines with equal fits: restyling one line must not leave another hidden
+    t = np.linspace(1.5, 4.0, 12)
+    fig, ax = _fig()
+    for _ in ("reference", "lammps"):
+        ax.plot(t, 5.6 * t, "-", color="C0", lw=1)
+        ax.plot(t, 5.6 * t, "k--", lw=0.8)
+    assert hidden_series(fig)
+    reveal_equal_series(fig)
+    assert hidden_series(fig) == []

@@ -334,22 +334,31 @@ def _short_name(lower: str, upper: str, most: int = 24) -> str:
 
 def reveal_equal_series(fig) -> int:
     """Each line hidden under an equal one (where no label says so) shows: the upper one is drawn dashed (dotted
-    over a dashed one; markers alone stay without a line), its markers at 60 %, and its label gains "equal to LOWER" (no marker is added: it could
-    cover a third series); the number of lines changed."""
-    pairs = [(ax, low, up) for ax, low, up in hidden_pairs(fig) if not _says_so(low, up)]
+    over a dashed one; markers alone stay without a line), its markers at 60 %, and its label gains "equal to
+    LOWER" (no marker is added: it could cover a third series); the number of lines changed."""
+    changed = 0
+    for _ in range(4):  # a restyled line can leave a third equal one hidden: look again
+        pairs = [(ax, low, up) for ax, low, up in hidden_pairs(fig) if not _says_so(low, up)]
+        if not pairs:
+            break
+        changed += _reveal(pairs)
+    return changed
+
+
+def _reveal(pairs) -> int:
     for ax, low, up in pairs:
         old = _label(up)
         if _has_line(up):  # a series of markers alone gets no line
             up.set_linestyle(":" if low.get_linestyle() in ("--", "dashed") else "--")
         if _has_marker(up):
             up.set_markersize(0.6 * up.get_markersize())
-        other = _short_name(_label(low), old)
-        if old:
-            up.set_label(f"{old} (equal to {other})")
+        lower = _label(low)
+        if old and "(equal to" not in old:
+            up.set_label(f"{old} (equal to {_short_name(lower, old)})")
             if ax.get_legend() is not None:
                 _redo_legend(ax, {old: up}, [])
-        elif _label(low):
-            low.set_label(f"{_label(low)} (an equal series dashed on top)")
+        elif not old and lower and "(an equal series" not in lower:
+            low.set_label(f"{lower} (an equal series dashed on top)")
             if ax.get_legend() is not None:
-                _redo_legend(ax, {other: low}, [])
+                _redo_legend(ax, {lower: low}, [])
     return len(pairs)

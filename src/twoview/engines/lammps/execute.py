@@ -123,9 +123,11 @@ def restart_problem(folder: Path, name: str, natoms: int) -> str | None:
     child LAMMPS that reads it under a time limit and is killed (with its process group) when over it."""
     size_mb = (Path(folder) / name).stat().st_size / 1e6
     limit = PROBE_SECONDS + size_mb
+    src = str(Path(__file__).resolve().parents[3])  # the folder that holds this twoview package
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)}
     proc = subprocess.Popen([sys.executable, "-c", _PROBE, name], cwd=folder, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True, start_new_session=True,
-                            preexec_fn=_die_with_parent)
+                            preexec_fn=_die_with_parent, env=env)
     try:
         out, _ = proc.communicate(timeout=limit)
     except subprocess.TimeoutExpired:

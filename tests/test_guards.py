@@ -40,7 +40,8 @@ def test_an_unstable_timestep_ends_unstable(tmp_path, case, engine):
         pytest.skip(r.stderr.strip())  # a combination the engine cannot express (refused before running)
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert (r.returncode, s["status"]) == (3, "unstable"), r.stderr
-    assert r.stderr.strip().splitlines()[-1].startswith("twoview: unstable: ") and "Traceback" not in r.stderr
+    # the status line, with any policy notes the CLI prints once at the end of the command around it
+    assert any(ln.startswith("twoview: unstable: ") for ln in r.stderr.splitlines()) and "Traceback" not in r.stderr
     assert "smaller dt" in s["message"]
     assert 0 <= s["steps_completed"] <= s["steps"]  # the bad row may be the last one LAMMPS wrote
     if case == "md-column-collapse":  # it blew up after the thermostat phase (40 steps)

@@ -1,6 +1,6 @@
 """The stability guard on every path: each scene on each engine, one rank and mpiexec -np 2, in the
-thermostat phase and without it, and the RK4 driver on LAMMPS forces where the scene allows it, at a timestep far beyond its stability limit ends `unstable`, exit 3, within
-seconds.  (The limits: the chain's w dt < 2.83 for RK4 and 2 for Verlet, w = 2 for unit springs, derived in
+thermostat phase and without it, and the RK4 driver on LAMMPS forces where the scene allows it, at a timestep
+far beyond its stability limit ends `unstable`, exit 3, within seconds.  (The limits: the chain's w dt < 2.83 for RK4 and 2 for Verlet, w = 2 for unit springs, derived in
 physics.linear_theory; the fluids' dt ~ 0.1 of a collision time; here dt is 3 to 1000 times the scene's own.)"""
 
 import json

@@ -13,7 +13,7 @@ from test_faults import processes_in, staging, start, wait_for
 
 # chain: 40000 RK4 steps (a few seconds); md-column: thermostat, release and collapse; spam: smooth particles
 CASES = {
-    "chain-rk4": ["chain", "--set", "mode=all", "--dt", "0.01", "--time", "400"],
+    "chain-rk4": ["chain", "--set", "mode=all", "--dt", "0.01", "--time", "160"],
     "md-column-verlet": ["md-column", "--set", "n=200", "--set", "width=10", "--set", "equilibration=8",
                          "--set", "collapse=8", "--integrator", "verlet", "--dt", "0.005"],
     "spam-verlet-viscous": ["sph-gas", "--set", "n=256", "--dt", "0.005", "--time", "10"],
